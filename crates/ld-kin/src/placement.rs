@@ -298,12 +298,20 @@ impl Placement {
     }
 
     /// `world_from_tip` with the pen of `side` held vertically in slot `color`, `height_mm`
-    /// above its docked position.
+    /// above its docked position, turned about its axis to the drawing yaw.
     pub fn world_from_tip_at_rack(&self, side: Side, color: usize, height_mm: f64) -> Result<Pose> {
         let slot = self.world_from_rack_slot(side, color)?;
-        let yaw = self.arm(side).config.pen_yaw_rad;
         let z = -(slot.rotation * Vector3::z());
-        let x = slot.rotation * Vector3::new(yaw.cos(), yaw.sin(), 0.0);
+        // the pen is round: it is held at the rack with the tool x axis it draws with (made
+        // normal to the slot axis), so going between rack and paper never turns the wrist
+        let x_draw = self.drawing_rotation(side) * Vector3::x();
+        let x_flat = x_draw - z * x_draw.dot(&z);
+        let x = if x_flat.norm() > 1e-6 {
+            x_flat
+        } else {
+            let yaw = self.arm(side).config.pen_yaw_rad;
+            slot.rotation * Vector3::new(yaw.cos(), yaw.sin(), 0.0)
+        };
         let p = slot * Point3::new(0.0, 0.0, height_mm * 1e-3);
         Ok(Pose::from_parts(
             Translation3::from(p.coords),
@@ -513,6 +521,22 @@ impl Placement {
 #[allow(clippy::unwrap_used, clippy::expect_used)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn pens_are_held_at_the_rack_as_they_draw() {
+        // the right rack of the default cell is turned by π: the pen is still held with the
+        // drawing yaw, so moving between rack and paper never turns the wrist
+        let p = Placement::default_cell().unwrap();
+        for side in Side::BOTH {
+            let draw = p
+                .world_from_tip_on_canvas(side, [40.0, 40.0], 15.0)
+                .rotation;
+            for slot in [0, 3] {
+                let rack = p.world_from_tip_at_rack(side, slot, 30.0).unwrap().rotation;
+                assert!(rack.angle_to(&draw) < 1e-9, "{side} slot {slot}");
+            }
+        }
+    }
 
     #[test]
     fn default_cell_places_and_reaches() {
