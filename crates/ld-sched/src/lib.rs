@@ -16,6 +16,7 @@ pub mod timeline;
 pub mod trace;
 pub mod urscript;
 pub mod verify;
+pub mod zones;
 
 pub use error::{Result, SchedError};
 pub use run::{Run, RunParams, run};

@@ -1,7 +1,7 @@
 //! The motions of one arm, planned with ld-kin and timed: pen changes at its own rack (never
 //! into the other half), travel, strokes, retreats and the way home. Each motion carries the
-//! arm body's extent towards the other arm, measured on every path sample with the capsule
-//! model ([`crate::body`]).
+//! zones its body sweeps ([`crate::zones`]), measured with the capsule model
+//! ([`crate::body`]) in windows of at most [`ZONE_WINDOW_S`].
 
 use ld_kin::{Joints, Motion, Phase, Placement, Pose, Side, TimedPath};
 use nalgebra::{Point3, Vector3};
@@ -11,6 +11,14 @@ use crate::capsules::Capsule;
 use crate::error::{Result, SchedError};
 use crate::timeline::{Activity, RackStep};
 use crate::verify::TABLE_MARGIN_MM;
+use crate::zones::{Cuts, Zone};
+
+/// Longest time window of one zone of a motion (s): a long move is reserved piece by piece.
+pub const ZONE_WINDOW_S: f64 = 0.25;
+
+/// Largest joint change within one zone of a motion (rad): 0.05 rad moves a point 0.9 m from
+/// the axis by 45 mm, so a fast move's zones stay about as tight as a slow one's.
+pub const ZONE_WINDOW_RAD: f64 = 0.03;
 
 /// Where an arm starts and ends the run, out of the other arm's way: the pen tip above slot 0
 /// of its rack, at the pen-change height (the joint state nearest to its home).
@@ -25,19 +33,22 @@ pub fn park_state(placement: &Placement, side: Side) -> Result<Joints> {
         .map_err(|e| SchedError::kin(format!("{side} arm, parking place above its rack"), e))
 }
 
-/// Joint change between the samples at which a motion's extent is measured (rad): 0.01 rad
+/// Joint change between the samples at which a motion's zones are measured (rad): 0.01 rad
 /// moves a point 0.9 m from the axis by 9 mm, within the scheduler's 10 mm tolerance.
 pub const EXTENT_STEP_RAD: f64 = 0.01;
 
-/// A planned, timed motion with its extent.
+/// Room a pen-up move leaves to each joint's limits at its end when it can (rad).
+pub const LIMIT_ROOM_RAD: f64 = 1.0;
+
+/// A planned, timed motion with the zones it sweeps.
 #[derive(Debug, Clone)]
 pub struct PlannedMove {
     /// What it is.
     pub activity: Activity,
     /// The timed path.
     pub timed: TimedPath,
-    /// Body boundary towards the other arm over the motion (canvas x, mm).
-    pub extent_mm: f64,
+    /// The volumes the body sweeps, window by window (times from the start of the motion).
+    pub zones: Vec<Zone>,
 }
 
 /// Plans the motions of one arm, keeping its state (joints, pen held).
@@ -54,20 +65,25 @@ pub struct ArmPlanner<'a> {
     /// The colour of the pen held, if any.
     pub holding: Option<usize>,
     caps: Vec<Capsule>,
+    cuts: Cuts,
 }
 
 impl<'a> ArmPlanner<'a> {
     /// Starts parked ([`park_state`]) with no pen.
     pub fn new(placement: &'a Placement, side: Side, canvas_px: [f64; 2]) -> Result<Self> {
+        let q = park_state(placement, side)?;
+        let mut body = ArmBody::new(placement, side);
+        let caps = body.capsules(placement, &q);
         Ok(Self {
             placement,
             side,
-            body: ArmBody::new(placement, side),
+            body,
             canvas_from_world: placement.world_from_canvas().inverse(),
             canvas_px,
-            q: park_state(placement, side)?,
+            q,
             holding: None,
-            caps: Vec::new(),
+            cuts: Cuts::for_capsules(&caps),
+            caps,
         })
     }
 
@@ -75,23 +91,10 @@ impl<'a> ArmPlanner<'a> {
         format!("{} arm, {what}", self.side)
     }
 
-    /// Canvas x (mm) of the body boundary towards the other arm at `q`.
-    pub fn extent_at(&mut self, q: &Joints) -> f64 {
+    /// The zone of the body standing still at `q` over `t0_s..t1_s`.
+    pub fn zone_at(&mut self, q: &Joints, t0_s: f64, t1_s: f64) -> Zone {
         self.body.capsules_into(self.placement, q, &mut self.caps);
-        let mut e = match self.side {
-            Side::Left => f64::NEG_INFINITY,
-            Side::Right => f64::INFINITY,
-        };
-        for c in &self.caps {
-            for p in [c.a, c.b] {
-                let x = (self.canvas_from_world * Point3::from(p)).x;
-                e = match self.side {
-                    Side::Left => e.max(x + c.radius_m),
-                    Side::Right => e.min(x - c.radius_m),
-                };
-            }
-        }
-        e * 1e3
+        Zone::of_pose(&self.cuts, &self.caps, t0_s, t1_s)
     }
 
     /// Canvas x (mm) of the pen tip at `q`.
@@ -109,6 +112,7 @@ impl<'a> ArmPlanner<'a> {
         }
     }
 
+    /// Times `path` and measures its zones; the planner's state becomes the path's end.
     fn finish(&mut self, activity: Activity, path: &ld_kin::JointPath) -> Result<PlannedMove> {
         // joined paths can repeat a sample where they meet: timing needs distinct samples
         let mut path = path.clone();
@@ -118,15 +122,17 @@ impl<'a> ArmPlanner<'a> {
             .placement
             .time_path(path)
             .map_err(|e| SchedError::kin(self.ctx("timing"), e))?;
-        let mut extent = match self.side {
-            Side::Left => f64::NEG_INFINITY,
-            Side::Right => f64::INFINITY,
-        };
         // every sample where some joint has moved ≥ EXTENT_STEP_RAD since the last one measured
-        // (the scheduler's clearance has a tolerance for the motion in between), and the ends
-        let n = path.samples.len();
+        // (the scheduler's clearance has a tolerance for the motion in between), and the ends;
+        // a window ends at the first measured sample ZONE_WINDOW_S after its start or
+        // ZONE_WINDOW_RAD away from it, and that sample starts the next window too
+        let samples = &timed.path.samples;
+        let n = samples.len();
+        let mut zones = Vec::new();
+        let mut cur: Option<Zone> = None;
         let mut last: Option<Joints> = None;
-        for (k, s) in path.samples.iter().enumerate() {
+        let mut q_win = samples.first().map(|s| s.q).unwrap_or(self.q);
+        for (k, s) in samples.iter().enumerate() {
             let due = match &last {
                 None => true,
                 Some(l) => k + 1 == n || (0..6).any(|j| (s.q[j] - l[j]).abs() >= EXTENT_STEP_RAD),
@@ -135,19 +141,31 @@ impl<'a> ArmPlanner<'a> {
                 continue;
             }
             last = Some(s.q);
-            let e = self.extent_at(&s.q);
-            extent = match self.side {
-                Side::Left => extent.max(e),
-                Side::Right => extent.min(e),
-            };
+            let t = timed.times_s.get(k).copied().unwrap_or(0.0);
+            self.body
+                .capsules_into(self.placement, &s.q, &mut self.caps);
+            match cur.as_mut() {
+                None => cur = Some(Zone::of_pose(&self.cuts, &self.caps, t, t)),
+                Some(z) => {
+                    z.add_pose(&self.cuts, &self.caps);
+                    z.t1_s = t;
+                    let moved = (0..6).any(|j| (s.q[j] - q_win[j]).abs() >= ZONE_WINDOW_RAD);
+                    if (t - z.t0_s >= ZONE_WINDOW_S || moved) && k + 1 < n {
+                        zones.extend(cur.take());
+                        cur = Some(Zone::of_pose(&self.cuts, &self.caps, t, t));
+                        q_win = s.q;
+                    }
+                }
+            }
         }
+        zones.extend(cur);
         if let Some(q) = path.last_q() {
             self.q = *q;
         }
         Ok(PlannedMove {
             activity,
             timed,
-            extent_mm: extent,
+            zones,
         })
     }
 
@@ -236,6 +254,19 @@ impl<'a> ArmPlanner<'a> {
         true
     }
 
+    /// `true` if some joint of `q` that can turn more than once round is within
+    /// [`LIMIT_ROOM_RAD`] of its limits.
+    fn near_limits(&self, q: Option<&Joints>) -> bool {
+        let Some(q) = q else { return false };
+        let l = self.placement.arm(self.side).model.limits();
+        // joints that turn more than once round (±2π): a line can wind them up
+        (0..6).any(|j| {
+            l.upper_rad[j] - l.lower_rad[j] > std::f64::consts::TAU + 1e-9
+                && (q[j] < l.lower_rad[j] + LIMIT_ROOM_RAD
+                    || q[j] > l.upper_rad[j] - LIMIT_ROOM_RAD)
+        })
+    }
+
     /// How far (mm) the pen tip goes into the other half along `path`, at most.
     fn intrusion_mm(&self, path: &ld_kin::JointPath) -> f64 {
         path.samples
@@ -312,7 +343,9 @@ impl<'a> ArmPlanner<'a> {
                 worst = worst.min(intr);
                 continue;
             }
-            if self.clear_of_table(&path) {
+            // a move that ends a joint near its limit (a Cartesian line that turned the wrist
+            // the long way round) leaves later lines no room: only as a fallback
+            if self.clear_of_table(&path) && !self.near_limits(path.last_q()) {
                 return Ok(path);
             }
             if fallback.is_none() {
@@ -388,10 +421,17 @@ impl<'a> ArmPlanner<'a> {
         Ok(())
     }
 
-    /// A pen-up move that brings the body boundary to `target_extent_mm` (or further from the
-    /// middle): a straight line at hover height along the canvas x axis, or, if that is out
-    /// of reach, a joint move to above the rack.
-    pub fn retreat(&mut self, target_extent_mm: f64) -> Result<PlannedMove> {
+    /// A pen-up move to a place where the body stands at least `need_m` clear of every zone
+    /// in `clear_of`, sweeping nothing nearer than `need_m` to `avoid` (where the other arm
+    /// stands) on the way: a straight line at hover height outwards along the canvas x axis
+    /// (40 mm at a time, up to 200 mm), a pen-up move to above the rack slot of the pen held,
+    /// or a joint move to the parking place. `None` if none of them will do.
+    pub fn retreat(
+        &mut self,
+        clear_of: &[Zone],
+        avoid: &Zone,
+        need_m: f64,
+    ) -> Result<Option<PlannedMove>> {
         let p = self.placement;
         let side = self.side;
         let sign = match side {
@@ -399,41 +439,47 @@ impl<'a> ArmPlanner<'a> {
             Side::Right => 1.0,
         };
         let start_q = self.q;
-        let current = self.extent_at(&start_q);
-        let mut shift = sign * (target_extent_mm - current).abs() + sign * 5.0;
-        for _ in 0..3 {
-            let tip = p.arm(side).world_from_tip(&start_q);
-            let tip_c = self.canvas_from_world * Point3::from(tip.translation.vector);
-            let target_mm = [tip_c.x * 1e3 + shift, tip_c.y * 1e3];
+        let start_past = self.past_middle_mm(&start_q).max(0.0);
+        let tip = p.arm(side).world_from_tip(&start_q);
+        let tip_c = self.canvas_from_world * Point3::from(tip.translation.vector);
+        let mut paths = Vec::new();
+        for k in 1..=5 {
+            let target_mm = [tip_c.x * 1e3 + sign * 40.0 * f64::from(k), tip_c.y * 1e3];
             let hover = p.world_from_tip_on_canvas(side, target_mm, p.cell().pen.hover_mm);
-            let Ok(path) = p.plan_travel(side, &start_q, &hover) else {
-                break;
-            };
-            let Some(q_end) = path.last_q().copied() else {
-                break;
-            };
-            let e = self.extent_at(&q_end);
-            let ok = match side {
-                Side::Left => e <= target_extent_mm,
-                Side::Right => e >= target_extent_mm,
-            };
-            if ok {
-                return self.finish(Activity::Retreat, &path);
+            match p.plan_travel(side, &start_q, &hover) {
+                Ok(path) if self.intrusion_mm(&path) <= start_past + 1e-6 => paths.push(path),
+                _ => break,
             }
-            shift += sign * ((target_extent_mm - e).abs() + 5.0);
         }
-        // fall back: above slot 0 of the rack (the arm's outermost parking place)
         let slot = self.holding.unwrap_or(0);
-        let above = p
-            .world_from_tip_at_rack(side, slot, self.rack_height_mm())
-            .map_err(|e| SchedError::kin(self.ctx("retreat"), e))?;
-        let q_above = p
-            .ik_tip(side, &above, &start_q)
-            .map_err(|e| SchedError::kin(self.ctx("retreat to the rack"), e))?;
-        let path = p
-            .plan_joint_move(side, Motion::Named(self.ctx("retreat")), &start_q, &q_above)
-            .map_err(|e| SchedError::kin(self.ctx("retreat to the rack"), e))?;
-        self.finish(Activity::Retreat, &path)
+        if let Ok(above) = p.world_from_tip_at_rack(side, slot, self.rack_height_mm()) {
+            let what = self.ctx("retreat to the rack");
+            if let Ok(path) = self.pen_up_move(&above, &what, start_past, slot) {
+                paths.push(path);
+            }
+        }
+        if let Ok(park) = park_state(p, side)
+            && let Ok(path) =
+                p.plan_joint_move(side, Motion::Named(self.ctx("retreat")), &start_q, &park)
+        {
+            paths.push(path);
+        }
+        for path in paths {
+            let Some(q_end) = path.last_q().copied() else {
+                continue;
+            };
+            let end = self.zone_at(&q_end, 0.0, 0.0);
+            if !clear_of.iter().all(|c| end.clear_of(c, need_m)) {
+                continue;
+            }
+            let mv = self.finish(Activity::Retreat, &path)?;
+            if mv.zones.iter().all(|z| z.clear_of(avoid, need_m)) {
+                return Ok(Some(mv));
+            }
+            self.q = start_q;
+        }
+        self.q = start_q;
+        Ok(None)
     }
 
     /// Puts the pen back and parks.

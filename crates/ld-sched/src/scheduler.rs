@@ -5,22 +5,27 @@
 //! the stroke's colour differs from the pen it holds, by pre-planned moves to its own rack
 //! that never take the pen into the other half.
 //!
-//! **Shared zone and reservations.** The space between the two arms is the shared zone. Every
-//! piece of an arm's timeline (a motion or a wait) reserves, for its time window, the part of
-//! the zone its body sweeps: the half-line of canvas x up to the body's boundary towards the
-//! other arm (measured with the capsule model on every path sample). Two reservations of
-//! different arms that overlap in time must leave `clearance_mm` between their boundaries; a
-//! *shared* stroke (one that touches the centre band, or one that verification found too
-//! close) also may not overlap in time with any motion of the other arm: it is drawn while
-//! the other arm stands still.
+//! **Shared zones and reservations.** Every piece of an arm's timeline (a motion or a wait)
+//! reserves, window by window, the volume its body sweeps ([`crate::zones`]: boxes around
+//! the pieces of the capsule model, measured on the path samples). Two reservations of
+//! different arms that overlap in time must leave `clearance_mm` between them, so the arms
+//! may draw at the same canvas x as long as their bodies are apart; a *shared* stroke (one
+//! that touches the centre band, or one that verification found too close) also may not
+//! overlap in time with any motion of the other arm: it is drawn while the other arm stands
+//! still.
 //!
-//! Reservations are granted in one fixed order, the plan order: jobs (pen change + travel +
-//! stroke) are placed one at a time in increasing stroke index, each at the earliest time
-//! after its arm is free and after every conflicting reservation already granted to the other
-//! arm has ended. If the other arm's *parking* place (where it waits after its last granted
-//! job) is in the way, that arm is first given a retreat move away from the middle. A job
-//! never waits for a reservation granted later than itself, so there is no circular wait and
-//! no deadlock; every job is placed after finitely many steps.
+//! **Granting.** Each arm's next job (pen change + travel + stroke, or the way home) is
+//! planned from the end of its timeline. The arm that is free first asks first; a job is
+//! placed at the earliest time after its arm is free and after every conflicting reservation
+//! already granted to the other arm has ended — it never slips in before one, so a grant is
+//! never invalidated by a later one and the order of grants is the only order there is: no
+//! circular wait, no deadlock. The one reservation that has no end is where the other arm
+//! stands after its last granted job. A job that meets it is held back and the other arm's
+//! own next job is granted first (it takes that arm elsewhere), unless that arm is further
+//! through its strokes than this one: then it retreats (a short pen-up move outwards, or to
+//! above its rack) to a place clear of the job, and plans its next job again from there. If
+//! neither arm can make room for the other the run is refused with an error. Every step
+//! grants a job or a retreat, and retreats are bounded, so scheduling always ends.
 
 use std::collections::VecDeque;
 
@@ -32,6 +37,7 @@ use crate::assignment::{Assignment, assign};
 use crate::error::{Result, SchedError};
 use crate::moves::{ArmPlanner, PlannedMove};
 use crate::timeline::{Activity, ArmTimeline, Segment, Timeline};
+use crate::zones::Zone;
 
 /// Parameters of the scheduler.
 #[derive(Debug, Clone, PartialEq)]
@@ -69,28 +75,50 @@ pub struct Schedule {
     pub retreats: [usize; 2],
 }
 
-/// How a job asks for the shared zone.
-#[derive(Debug, Clone, Copy)]
-struct Claim {
-    extent_mm: f64,
+/// One job (pen change, travel, stroke — or a retreat) as it asks for the shared space: the
+/// zones its motions sweep and the one where it stands afterwards, with times from its start.
+#[derive(Clone)]
+struct Job {
+    /// Zones of the motions, then the parking place after them (open-ended).
+    zones: Vec<Zone>,
+    /// Time windows of the motions (start, duration).
+    motions: Vec<(f64, f64)>,
     shared: bool,
     extra_mm: f64,
 }
 
-fn conflicts(
-    side_a: Side,
-    a: Claim,
-    a_moving: bool,
-    b: &Segment,
-    b_extra: f64,
-    clear: f64,
-) -> bool {
-    let (l, r) = match side_a {
-        Side::Left => (a.extent_mm, b.extent_mm),
-        Side::Right => (b.extent_mm, a.extent_mm),
-    };
-    let need = clear + a.extra_mm.max(b_extra);
-    r - l < need || (a.shared && b.moving()) || (b.shared && a_moving)
+impl Job {
+    fn new(moves: &[PlannedMove], parked_after: Zone, shared: bool, extra_mm: f64) -> Self {
+        let mut zones = Vec::new();
+        let mut motions = Vec::with_capacity(moves.len());
+        let mut off = 0.0;
+        for m in moves {
+            let d = m.timed.duration_s();
+            motions.push((off, d));
+            zones.extend(m.zones.iter().map(|z| z.at(off + z.t0_s, off + z.t1_s)));
+            off += d;
+        }
+        zones.push(parked_after.at(off, f64::INFINITY));
+        Self {
+            zones,
+            motions,
+            shared,
+            extra_mm,
+        }
+    }
+}
+
+/// An arm's next job, planned from the end of its timeline but not yet placed.
+struct Pending {
+    moves: Vec<PlannedMove>,
+    job: Job,
+    parked_after: Zone,
+    /// The stroke it draws (`None`: putting the pen back and going home).
+    stroke: Option<usize>,
+    /// The planner's state before it was planned (to plan it again after a retreat).
+    q_before: ld_kin::Joints,
+    holding_before: Option<usize>,
+    pen_change: bool,
 }
 
 fn other(side: Side) -> Side {
@@ -100,149 +128,143 @@ fn other(side: Side) -> Side {
     }
 }
 
+const EPS_S: f64 = 1e-12;
+
 struct State<'a> {
     planners: [ArmPlanner<'a>; 2],
     timelines: [ArmTimeline; 2],
     /// extra clearance of each segment (parallel to `timelines[i].segments`)
     extras: [Vec<f64>; 2],
-    parked_extent: [f64; 2],
+    /// where each arm stands after its last granted segment
+    parked: [Zone; 2],
     clearance_mm: f64,
     retreats: [usize; 2],
 }
 
 impl State<'_> {
-    /// The earliest start ≥ the arm's end such that none of `windows` (offset from the start,
-    /// duration, claim, moving) conflicts with a reservation of the other arm that overlaps
-    /// it in time. Only moves later: a job never slips into a gap before a conflicting
-    /// reservation, so the arm's parking place after it (the last, open-ended window) is
-    /// checked against everything granted later in time too.
-    fn earliest_start(&self, side: Side, windows: &[(f64, f64, Claim, bool)]) -> f64 {
+    /// The earliest start ≥ the arm's end such that none of the job's zones meets a zone of
+    /// the other arm that overlaps it in time with less than the clearance between them (and
+    /// a shared job overlaps no motion of the other arm, nor a job any shared motion). Only
+    /// moves later: a job never slips into a gap before a conflicting reservation, so the
+    /// arm's parking place after it (the last, open-ended zone) is checked against
+    /// everything granted later in time too. `None` if the job meets the other arm's parking
+    /// place after its last granted segment: that arm must make room first.
+    fn earliest_start(&self, side: Side, job: &Job) -> Option<f64> {
         let a = side.index();
         let b = other(side).index();
         let t_a = self.timelines[a].end_s();
+        let t_b = self.timelines[b].end_s();
         let segs = &self.timelines[b].segments;
         let first = segs.partition_point(|x| x.t1_s() <= t_a);
         let mut s = t_a;
         loop {
             let before = s;
-            for &(off, d, claim, moving) in windows {
-                let (w0, w1) = (s + off, s + off + d);
+            for w in &job.zones {
+                let (w0, w1) = (s + w.t0_s, s + w.t1_s);
                 for (seg, extra) in segs[first..].iter().zip(&self.extras[b][first..]) {
-                    if seg.t1_s() <= w0 + 1e-12 || seg.t0_s >= w1 - 1e-12 {
+                    if seg.t1_s() <= w0 + EPS_S {
                         continue;
                     }
-                    if conflicts(side, claim, moving, seg, *extra, self.clearance_mm) {
+                    if seg.t0_s >= w1 - EPS_S {
+                        break;
+                    }
+                    let need_m = 1e-3 * (self.clearance_mm + job.extra_mm.max(*extra));
+                    for zb in &seg.zones {
+                        let (z0, z1) = (seg.t0_s + zb.t0_s, seg.t0_s + zb.t1_s);
+                        if z1 <= w0 + EPS_S || z0 >= w1 - EPS_S {
+                            continue;
+                        }
+                        if !w.clear_of(zb, need_m) {
+                            s = s.max(z1 - w.t0_s);
+                        }
+                    }
+                }
+                if w1 > t_b + EPS_S {
+                    let need_m = 1e-3 * (self.clearance_mm + job.extra_mm);
+                    if !w.clear_of(&self.parked[b], need_m) {
+                        return None;
+                    }
+                }
+            }
+            for &(off, d) in &job.motions {
+                let (w0, w1) = (s + off, s + off + d);
+                for seg in &segs[first..] {
+                    if seg.t1_s() <= w0 + EPS_S {
+                        continue;
+                    }
+                    if seg.t0_s >= w1 - EPS_S {
+                        break;
+                    }
+                    if seg.moving() && (job.shared || seg.shared) {
                         s = s.max(seg.t1_s() - off);
                     }
                 }
             }
             if s <= before {
-                return s;
+                return Some(s);
             }
         }
     }
 
-    fn parked_conflict(&self, side: Side, claim: Claim) -> bool {
-        let b = other(side).index();
-        let (l, r) = match side {
-            Side::Left => (claim.extent_mm, self.parked_extent[b]),
-            Side::Right => (self.parked_extent[b], claim.extent_mm),
+    /// Places `job` on `side`'s timeline at its earliest safe time, if it has one now.
+    fn try_place(&mut self, side: Side, job: &mut Option<Pending>) -> bool {
+        let Some(p) = job.as_ref() else {
+            return false;
         };
-        r - l < self.clearance_mm + claim.extra_mm
+        let Some(s) = self.earliest_start(side, &p.job) else {
+            return false;
+        };
+        if let Some(p) = job.take() {
+            self.commit(
+                side,
+                p.moves,
+                s,
+                p.job.shared,
+                p.job.extra_mm,
+                p.parked_after,
+            );
+        }
+        true
     }
 
-    /// Appends `moves` to `side`'s timeline at the earliest safe time.
-    fn place(
+    /// Moves `side` out of the way of `job` (a job of the other arm that meets where `side`
+    /// stands), if it can.
+    fn retreat_for(&mut self, side: Side, job: &Job) -> Result<bool> {
+        let a = side.index();
+        let b = other(side).index();
+        let need_m = 1e-3 * (self.clearance_mm + job.extra_mm);
+        let avoid = self.parked[b].clone();
+        let Some(mv) = self.planners[a].retreat(&job.zones, &avoid, need_m)? else {
+            return Ok(false);
+        };
+        let q_end = mv.timed.q_at(mv.timed.duration_s());
+        let parked = self.planners[a].zone_at(&q_end, 0.0, 0.0);
+        let moves = vec![mv];
+        let retreat = Job::new(&moves, parked.clone(), false, 0.0);
+        let Some(s) = self.earliest_start(side, &retreat) else {
+            // not placed: the arm stays where it was
+            self.planners[a].q = self.timelines[a].q_end();
+            return Ok(false);
+        };
+        self.commit(side, moves, s, false, 0.0, parked);
+        self.retreats[a] += 1;
+        Ok(true)
+    }
+
+    fn commit(
         &mut self,
         side: Side,
         moves: Vec<PlannedMove>,
+        s: f64,
         shared: bool,
         extra_mm: f64,
-    ) -> Result<()> {
-        if moves.is_empty() {
-            return Ok(());
-        }
-        let extent = moves
-            .iter()
-            .map(|m| m.extent_mm)
-            .reduce(|x, y| match side {
-                Side::Left => x.max(y),
-                Side::Right => x.min(y),
-            })
-            .unwrap_or(0.0);
-        let claim = Claim {
-            extent_mm: extent,
-            shared,
-            extra_mm,
-        };
-        // the other arm's parking place in the way: it retreats first
-        let mut tries = 0;
-        while self.parked_conflict(side, claim) {
-            tries += 1;
-            let b = other(side);
-            let sign = match side {
-                Side::Left => 1.0,
-                Side::Right => -1.0,
-            };
-            let target = extent + sign * (self.clearance_mm + extra_mm);
-            let mv = self.planners[b.index()].retreat(target)?;
-            self.retreats[b.index()] += 1;
-            self.place_raw(b, vec![mv], false, 0.0);
-            if tries > 3 {
-                return Err(SchedError::Param {
-                    name: "clearance_mm",
-                    reason: format!(
-                        "the {b} arm cannot retreat far enough to let the {side} arm work (needs its body beyond canvas x = {target:.0} mm)"
-                    ),
-                });
-            }
-        }
-        self.place_raw(side, moves, shared, extra_mm);
-        Ok(())
-    }
-
-    fn place_raw(&mut self, side: Side, moves: Vec<PlannedMove>, shared: bool, extra_mm: f64) {
+        parked_after: Zone,
+    ) {
         let a = side.index();
-        let extent = moves
-            .iter()
-            .map(|m| m.extent_mm)
-            .reduce(|x, y| match side {
-                Side::Left => x.max(y),
-                Side::Right => x.min(y),
-            })
-            .unwrap_or(0.0);
-        let claim = Claim {
-            extent_mm: extent,
-            shared,
-            extra_mm,
-        };
-        let _ = claim;
         let t_a = self.timelines[a].end_s();
-        let mut windows = Vec::with_capacity(moves.len() + 1);
-        let mut off = 0.0;
-        for m in &moves {
-            let d = m.timed.duration_s();
-            let c = Claim {
-                extent_mm: m.extent_mm,
-                shared,
-                extra_mm,
-            };
-            windows.push((off, d, c, true));
-            off += d;
-        }
-        if let Some(m) = moves.last() {
-            let q_end = m.timed.q_at(m.timed.duration_s());
-            let parked = Claim {
-                extent_mm: self.planners[a].extent_at(&q_end),
-                shared: false,
-                extra_mm: 0.0,
-            };
-            windows.push((off, f64::INFINITY, parked, false));
-        }
-        let s = self.earliest_start(side, &windows);
         let q_now = self.timelines[a].q_end();
         if s > t_a + 1e-9 {
-            let parked = self.parked_extent[a];
+            let zone = self.parked[a].at(0.0, s - t_a);
             self.timelines[a].segments.push(Segment {
                 t0_s: t_a,
                 duration_s: s - t_a,
@@ -250,7 +272,7 @@ impl State<'_> {
                 path: None,
                 q_start: q_now,
                 shared: false,
-                extent_mm: parked,
+                zones: vec![zone],
             });
             self.extras[a].push(0.0);
         }
@@ -265,13 +287,12 @@ impl State<'_> {
                 path: Some(m.timed),
                 q_start,
                 shared,
-                extent_mm: m.extent_mm,
+                zones: m.zones,
             });
             self.extras[a].push(extra_mm);
             t += d;
         }
-        let q_end = self.timelines[a].q_end();
-        self.parked_extent[a] = self.planners[a].extent_at(&q_end);
+        self.parked[a] = parked_after;
     }
 }
 
@@ -376,7 +397,10 @@ pub fn schedule(
         ArmPlanner::new(placement, Side::Right, canvas_px)?,
     ];
     let q0 = [planners[0].q, planners[1].q];
-    let parked_extent = [planners[0].extent_at(&q0[0]), planners[1].extent_at(&q0[1])];
+    let parked = [
+        planners[0].zone_at(&q0[0], 0.0, 0.0),
+        planners[1].zone_at(&q0[1], 0.0, 0.0),
+    ];
     let mut st = State {
         timelines: [
             ArmTimeline::new(Side::Left, q0[0]),
@@ -384,65 +408,173 @@ pub fn schedule(
         ],
         planners,
         extras: [Vec::new(), Vec::new()],
-        parked_extent,
+        parked,
         clearance_mm: params.clearance_mm,
         retreats: [0, 0],
     };
     // the two parking places must be apart
-    if st.parked_extent[1] - st.parked_extent[0] < params.clearance_mm {
+    let gap_mm = 1e3 * st.parked[0].gap(&st.parked[1]);
+    if gap_mm < params.clearance_mm {
         return Err(SchedError::Param {
             name: "clearance_mm",
             reason: format!(
-                "the arms' parking places above their racks are only {:.0} mm apart along the canvas x axis (need {:.0} mm)",
-                st.parked_extent[1] - st.parked_extent[0],
+                "the arms' parking places above their racks are only {gap_mm:.0} mm apart (need {:.0} mm)",
                 params.clearance_mm
             ),
         });
     }
     let mut pen_changes = [0usize; 2];
     let mut stroke_times = vec![(0.0, 0.0); plan.strokes.len()];
+    let mut pending: [Option<Pending>; 2] = [None, None];
+    let totals = [queues[0].len(), queues[1].len()];
+    let mut home_planned = [false, false];
+    let mut stalls = 0usize;
+    let mut let_other_go = false;
     loop {
-        let side = match (queues[0].front(), queues[1].front()) {
+        // both arms' next jobs, planned from the ends of their timelines
+        for side in Side::BOTH {
+            let i = side.index();
+            if pending[i].is_some() || home_planned[i] {
+                continue;
+            }
+            let planner = &mut st.planners[i];
+            let (q_before, holding_before) = (planner.q, planner.holding);
+            let mut moves = Vec::new();
+            let (stroke, pen_change, shared, extra) = match queues[i].pop_front() {
+                Some(j) => {
+                    let stroke = &plan.strokes[j];
+                    let from_rack = planner.holding != Some(stroke.color);
+                    if from_rack {
+                        planner.pen_change(stroke.color, &mut moves)?;
+                    }
+                    planner.stroke(j, &points_f64(&stroke.points), from_rack, &mut moves)?;
+                    let extra = overrides.extra_mm.get(j).copied().unwrap_or(0.0);
+                    (Some(j), from_rack, assignments[j].shared, extra)
+                }
+                None => {
+                    planner.finish_run(&mut moves)?;
+                    home_planned[i] = true;
+                    (None, false, false, 0.0)
+                }
+            };
+            if moves.is_empty() {
+                continue;
+            }
+            let q_end = planner.q;
+            let parked_after = planner.zone_at(&q_end, 0.0, 0.0);
+            let job = Job::new(&moves, parked_after.clone(), shared, extra);
+            pending[i] = Some(Pending {
+                moves,
+                job,
+                parked_after,
+                stroke,
+                q_before,
+                holding_before,
+                pen_change,
+            });
+        }
+        let ends = [st.timelines[0].end_s(), st.timelines[1].end_s()];
+        let first = match (&pending[0], &pending[1]) {
+            (None, None) => break,
+            (Some(_), None) => Side::Left,
+            (None, Some(_)) => Side::Right,
             (Some(l), Some(r)) => {
-                // the arm that is free first goes next; at the same time, the plan order
-                let (tl, tr) = (st.timelines[0].end_s(), st.timelines[1].end_s());
-                if tl < tr - 1e-9 || ((tl - tr).abs() <= 1e-9 && l < r) {
+                // the arm that is free first goes first; at the same time, the plan order
+                let order = |p: &Pending| p.stroke.unwrap_or(usize::MAX);
+                if ends[0] < ends[1] - 1e-9
+                    || ((ends[0] - ends[1]).abs() <= 1e-9 && order(l) <= order(r))
+                {
                     Side::Left
                 } else {
                     Side::Right
                 }
             }
-            (Some(_), None) => Side::Left,
-            (None, Some(_)) => Side::Right,
-            (None, None) => break,
         };
-        let Some(j) = queues[side.index()].pop_front() else {
-            break;
+        // the first arm's job; if it meets where the other arm stands, the other arm's job
+        // (which takes it elsewhere); if both meet each other's place, the other arm retreats
+        // (unless the other arm is further through its strokes: then it makes room instead,
+        // so that neither arm runs ahead while the other waits)
+        let progress = |i: usize| {
+            let total = totals[i].max(1) as f64;
+            (totals[i] - queues[i].len()) as f64 / total
         };
-        let stroke = &plan.strokes[j];
-        let mut moves = Vec::new();
-        let planner = &mut st.planners[side.index()];
-        let from_rack = planner.holding != Some(stroke.color);
-        if from_rack {
-            planner.pen_change(stroke.color, &mut moves)?;
-            pen_changes[side.index()] += 1;
+        let b = other(first);
+        let b_ahead = progress(b.index()) > progress(first.index()) && !let_other_go;
+        let order = if b_ahead {
+            vec![first]
+        } else {
+            vec![first, other(first)]
+        };
+        let mut placed = None;
+        for side in order {
+            let i = side.index();
+            let info = pending[i].as_ref().map(|p| (p.stroke, p.pen_change));
+            if st.try_place(side, &mut pending[i]) {
+                placed = Some((side, info));
+                break;
+            }
         }
-        planner.stroke(j, &points_f64(&stroke.points), from_rack, &mut moves)?;
-        let extra = overrides.extra_mm.get(j).copied().unwrap_or(0.0);
-        st.place(side, moves, assignments[j].shared, extra)?;
-        if let Some(seg) = st.timelines[side.index()]
-            .segments
-            .iter()
-            .rev()
-            .find(|s| s.activity == Activity::Stroke { stroke: j })
-        {
-            stroke_times[j] = (seg.t0_s, seg.t1_s());
+        match placed {
+            Some((side, Some((stroke, pen_change)))) => {
+                stalls = 0;
+                let_other_go = false;
+                let i = side.index();
+                if pen_change {
+                    pen_changes[i] += 1;
+                }
+                if let Some(j) = stroke
+                    && let Some(seg) = st.timelines[i]
+                        .segments
+                        .iter()
+                        .rev()
+                        .find(|s| s.activity == Activity::Stroke { stroke: j })
+                {
+                    stroke_times[j] = (seg.t0_s, seg.t1_s());
+                }
+            }
+            Some((_, None)) => {}
+            None => {
+                stalls += 1;
+                let (a, b) = (first, other(first));
+                let job_a = pending[a.index()].as_ref().map(|p| p.job.clone());
+                let job_b = pending[b.index()].as_ref().map(|p| p.job.clone());
+                // b makes room for a's job (b's own next job, planned from where it stands
+                // now, is planned again afterwards) — or else a makes room for b's
+                let mut moved = false;
+                for (side, job) in [(b, &job_a), (a, &job_b)] {
+                    let Some(job) = job else { continue };
+                    let i = side.index();
+                    if let Some(p) = pending[i].take() {
+                        let planner = &mut st.planners[i];
+                        planner.q = p.q_before;
+                        planner.holding = p.holding_before;
+                        match p.stroke {
+                            Some(j) => queues[i].push_front(j),
+                            None => home_planned[i] = false,
+                        }
+                    }
+                    if st.retreat_for(side, job)? {
+                        moved = true;
+                        break;
+                    }
+                }
+                if moved {
+                    continue;
+                }
+                // no way out: the other arm's own job goes first after all
+                if !let_other_go && stalls <= 2 {
+                    let_other_go = true;
+                    continue;
+                }
+                return Err(SchedError::Param {
+                    name: "clearance_mm",
+                    reason: format!(
+                        "the arms block each other: neither can make room for the other ({:.0} mm apart needed)",
+                        st.clearance_mm
+                    ),
+                });
+            }
         }
-    }
-    for side in Side::BOTH {
-        let mut moves = Vec::new();
-        st.planners[side.index()].finish_run(&mut moves)?;
-        st.place(side, moves, false, 0.0)?;
     }
     let [l, r] = st.timelines;
     Ok(Schedule {

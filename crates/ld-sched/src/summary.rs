@@ -85,6 +85,8 @@ pub struct Summary {
     pub pen_down_mm: PerArm<f64>,
     /// Time spent waiting for the other arm (s).
     pub wait_s: PerArm<f64>,
+    /// Where each arm's time goes (s).
+    pub time_s: PerArm<TimeUse>,
     /// Closest approach of the two arms.
     pub min_separation: Approach,
     /// Required separation (the cell's arm margin, mm).
@@ -99,6 +101,36 @@ pub struct Summary {
     pub sample_interval_s: f64,
     /// Highest joint speed used.
     pub max_joint_speed: JointSpeed,
+}
+
+/// One arm's time by activity (s); the parts add up to the arm's end time.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct TimeUse {
+    /// Drawing strokes (descent, drawing, lift).
+    pub drawing: f64,
+    /// Pen-up moves between strokes (and from the rack to a stroke).
+    pub travel: f64,
+    /// Pen changes at the rack.
+    pub pen_changes: f64,
+    /// Moves out of the other arm's way.
+    pub retreats: f64,
+    /// Standing still, waiting for the other arm.
+    pub waiting: f64,
+    /// The way home at the end.
+    pub home: f64,
+}
+
+impl TimeUse {
+    fn add(&mut self, activity: &Activity, d: f64) {
+        match activity {
+            Activity::Wait => self.waiting += d,
+            Activity::Rack { .. } => self.pen_changes += d,
+            Activity::Travel { .. } => self.travel += d,
+            Activity::Stroke { .. } => self.drawing += d,
+            Activity::Retreat => self.retreats += d,
+            Activity::Home => self.home += d,
+        }
+    }
 }
 
 fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
@@ -120,11 +152,13 @@ impl Summary {
         let mut up = [0.0; 2];
         let mut down = [0.0; 2];
         let mut wait = [0.0; 2];
+        let mut use_s = [TimeUse::default(); 2];
         let mut speed = (0.0f64, 0.0f64, Side::Left, 0usize);
         for side in Side::BOTH {
             let i = side.index();
             let limits = placement.arm(side).model.limits();
             for seg in &sched.timeline.arm(side).segments {
+                use_s[i].add(&seg.activity, seg.duration_s);
                 if seg.activity == Activity::Wait {
                     wait[i] += seg.duration_s;
                 }
@@ -183,6 +217,10 @@ impl Summary {
             wait_s: PerArm {
                 left: wait[0],
                 right: wait[1],
+            },
+            time_s: PerArm {
+                left: use_s[0],
+                right: use_s[1],
             },
             min_separation: (&report.arm_arm).into(),
             arm_margin_mm: placement.cell().safety.arm_margin_mm,

@@ -2,6 +2,8 @@
 
 use ld_kin::{Joints, Side, TimedPath};
 
+use crate::zones::Zone;
+
 /// What an arm does on a rack visit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum RackStep {
@@ -68,9 +70,9 @@ pub struct Segment {
     pub q_start: Joints,
     /// Shared (drawn while the other arm stands still).
     pub shared: bool,
-    /// Canvas x (mm) of the arm body's boundary towards the other arm over the segment: the
-    /// largest x of the left arm, the smallest of the right arm.
-    pub extent_mm: f64,
+    /// The volumes the arm's body sweeps over the segment, window by window (times from the
+    /// segment's start; see [`crate::zones`]).
+    pub zones: Vec<Zone>,
 }
 
 impl Segment {

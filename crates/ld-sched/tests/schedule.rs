@@ -10,8 +10,10 @@ use std::sync::OnceLock;
 
 use ld_core::{Plan, PlanParams, Stroke};
 use ld_kin::{Placement, Side};
+use ld_sched::body::ArmBody;
 use ld_sched::scheduler::Overrides;
-use ld_sched::{Activity, RunParams, SchedError, schedule, verify};
+use ld_sched::zones::{Cuts, Zone};
+use ld_sched::{Activity, RunParams, SchedError, Segment, schedule, verify};
 use proptest::prelude::*;
 
 fn base_plan() -> &'static Plan {
@@ -53,6 +55,30 @@ fn plan_with(strokes: Vec<(Vec<[f32; 2]>, usize)>) -> Plan {
         .collect();
     plan.meta.n = plan.strokes.len();
     plan
+}
+
+/// An arm's segments, and a wait where it ended until the other arm is done too.
+fn with_final_standstill(sched: &ld_sched::Schedule, side: Side) -> Vec<Segment> {
+    let p = placement();
+    let arm = sched.timeline.arm(side);
+    let mut segs = arm.segments.clone();
+    let end = sched.timeline.makespan_s();
+    let t = arm.end_s();
+    if t < end - 1e-9 {
+        let q = arm.q_end();
+        let caps = ArmBody::new(p, side).capsules(p, &q);
+        let zone = Zone::of_pose(&Cuts::for_capsules(&caps), &caps, 0.0, end - t);
+        segs.push(Segment {
+            t0_s: t,
+            duration_s: end - t,
+            activity: Activity::Wait,
+            path: None,
+            q_start: q,
+            shared: false,
+            zones: vec![zone],
+        });
+    }
+    segs
 }
 
 fn strokes_strategy() -> impl Strategy<Value = Vec<(Vec<[f32; 2]>, usize)>> {
@@ -101,19 +127,28 @@ proptest! {
             }
         }
         prop_assert!(seen.iter().all(|&n| n == 1), "{:?}", seen);
-        // reserved zones: the left arm's (−∞, e_L + c/2] and the right arm's [e_R − c/2, ∞)
-        // never overlap while both are held; a shared stroke never overlaps a motion
+        // reserved zones: any two windows of the two arms that overlap in time (an arm that
+        // is done stands where it ended) are at least the clearance apart; a shared stroke
+        // never overlaps a motion
         let c = params.sched.clearance_mm;
-        let (l, r) = (sched.timeline.arm(Side::Left), sched.timeline.arm(Side::Right));
-        for a in &l.segments {
-            for b in &r.segments {
+        let (l, r) = (with_final_standstill(&sched, Side::Left), with_final_standstill(&sched, Side::Right));
+        for a in &l {
+            for b in &r {
                 let overlap = a.t0_s < b.t1_s() - 1e-9 && b.t0_s < a.t1_s() - 1e-9;
                 if !overlap {
                     continue;
                 }
-                prop_assert!(a.extent_mm + 0.5 * c <= b.extent_mm - 0.5 * c + 1e-9,
-                    "zones overlap: left {:?} to {:.1} mm, right {:?} from {:.1} mm, at {:.3}..{:.3} s",
-                    a.activity, a.extent_mm, b.activity, b.extent_mm, a.t0_s.max(b.t0_s), a.t1_s().min(b.t1_s()));
+                for za in &a.zones {
+                    for zb in &b.zones {
+                        let (a0, a1) = (a.t0_s + za.t0_s, a.t0_s + za.t1_s);
+                        let (b0, b1) = (b.t0_s + zb.t0_s, b.t0_s + zb.t1_s);
+                        if a0 < b1 - 1e-9 && b0 < a1 - 1e-9 {
+                            prop_assert!(za.clear_of(zb, 1e-3 * c),
+                                "zones {:.0} mm apart: left {:?}, right {:?}, at {:.3}..{:.3} s",
+                                1e3 * za.gap(zb), a.activity, b.activity, a0.max(b0), a1.min(b1));
+                        }
+                    }
+                }
                 if a.shared && matches!(a.activity, Activity::Stroke { .. }) {
                     prop_assert!(!b.moving(), "the other arm moves during shared stroke");
                 }
@@ -197,4 +232,52 @@ fn verification_serialises_strokes_when_the_scheduler_lets_the_arms_too_close() 
         Err(SchedError::Unsafe { rounds, .. }) => assert_eq!(rounds, 6),
         Err(e) => panic!("{e}"),
     }
+}
+
+fn wide_cell() -> Placement {
+    let cell = ld_kin::Cell::from_toml_str(include_str!("../cells/wide.toml")).unwrap();
+    Placement::new(&cell).unwrap()
+}
+
+#[test]
+fn arms_draw_at_the_same_canvas_x_at_once_when_their_bodies_are_apart() {
+    // left strokes just left of the middle line at the top, right strokes just right of it
+    // at the bottom (the 64 px image on the 560 mm canvas: 8.75 mm per px): the pens are
+    // ~50 mm apart in x but ~450 mm apart in y, so the arms can draw together — a claim
+    // along canvas x alone would make them take turns
+    let p = wide_cell();
+    let mut strokes = Vec::new();
+    for k in 0..6 {
+        let y = 3.0 + k as f32;
+        strokes.push((vec![[28.0, y], [30.0, y]], 0));
+        strokes.push((vec![[34.0, 60.0 - k as f32], [36.0, 60.0 - k as f32]], 0));
+    }
+    let plan = plan_with(strokes);
+    let params = RunParams::for_placement(&p);
+    let sched = schedule(&plan, &p, &params.sched, &Overrides::default()).unwrap();
+    let drawing = |side: Side| -> Vec<(f64, f64)> {
+        sched
+            .timeline
+            .arm(side)
+            .segments
+            .iter()
+            .filter(|s| matches!(s.activity, Activity::Stroke { .. }))
+            .map(|s| (s.t0_s, s.t1_s()))
+            .collect()
+    };
+    let (l, r) = (drawing(Side::Left), drawing(Side::Right));
+    assert_eq!((l.len(), r.len()), (6, 6));
+    let mut together = 0.0;
+    for a in &l {
+        for b in &r {
+            together += (a.1.min(b.1) - a.0.max(b.0)).max(0.0);
+        }
+    }
+    let left_total: f64 = l.iter().map(|a| a.1 - a.0).sum();
+    assert!(
+        together > 0.5 * left_total,
+        "drawing together {together:.1} s of {left_total:.1} s"
+    );
+    let report = verify(&sched.timeline, &p, &params.verify).unwrap();
+    assert!(report.worst.is_none(), "{:?}", report.worst);
 }
