@@ -13,7 +13,7 @@ DEMO := out/demo
 # The demo's two arms: a 300 mm square canvas with the bases at opposite corners (the built-in
 # 160x200 mm cell leaves the arms no room to draw at the same time), each depth frame drawn colour
 # by colour to keep pen changes few.
-DEMO_RUN := --cell crates/ld-sched/cells/parallel.toml --group-colors
+DEMO_RUN := --cell crates/ld-sched/cells/wide.toml --group-colors
 export LD_PYTHON := $(abspath $(PY))
 
 .PHONY: all demo test build native venv venv-test rust-test rust-lint py-test py-lint bench clean

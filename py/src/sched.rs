@@ -4,7 +4,7 @@
 //!
 //! The parameters are `ld_sched::RunParams` flattened, with the same names and defaults:
 //! `centre_band_mm`, `clearance_mm` (scheduler), `arm_margin_mm`, `table_margin_mm`,
-//! `sample_interval_s`, `table_z_m` (verification), `max_rounds`, `single_arm`.
+//! `sample_interval_s`, `table_z_m` (verification), `max_rounds`, `single_arm`, `arms`.
 
 use std::path::PathBuf;
 
@@ -12,7 +12,7 @@ use ld_core::atomic::write_bytes;
 use ld_kin::{JOINTS, Placement, Side};
 use ld_sched::timeline::{Activity, ArmTimeline as ArmSegments, RackStep};
 use ld_sched::trace::{TraceParams, run_mcap_bytes};
-use ld_sched::{Run, RunParams};
+use ld_sched::{Arms, Run, RunParams};
 use numpy::{PyArray1, PyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -41,6 +41,7 @@ struct Given {
     table_z_m: Option<f64>,
     max_rounds: Option<usize>,
     single_arm: Option<bool>,
+    arms: Option<Arms>,
 }
 
 impl Given {
@@ -63,6 +64,9 @@ impl Given {
         }
         if let Some(s) = self.single_arm {
             p.single_arm = s;
+        }
+        if let Some(a) = self.arms {
+            p.arms = a;
         }
         p
     }
@@ -107,6 +111,7 @@ fn params_dict<'py>(py: Python<'py>, p: &RunParams) -> PyResult<Bound<'py, PyDic
     d.set_item("table_z_m", p.verify.table_z_m)?;
     d.set_item("max_rounds", p.max_rounds)?;
     d.set_item("single_arm", p.single_arm)?;
+    d.set_item("arms", p.arms.name())?;
     Ok(d)
 }
 
@@ -417,10 +422,12 @@ impl Schedule {
     }
 
     /// The run summary, as `ld-cli run --json` prints it (without the CLI's file paths,
-    /// timings and plan summary): `makespan_s`, `single_arm_makespan_s` (`None` with
-    /// `single_arm=False`), `single_arm_method`, `makespan_ratio`, `strokes`, `shared_strokes`,
+    /// timings and plan summary): `arms` (`both`, or the arm that drew alone), `makespan_s`,
+    /// `two_arm_makespan_s`, `single_arm_makespan_s` (`None` with `single_arm=False`),
+    /// `single_arm_method`, `makespan_ratio`, `strokes`, `shared_strokes`,
     /// `serialised_strokes`, `rounds`, `pen_changes`, `retreats`, `pen_up_travel_mm`,
-    /// `pen_down_mm`, `wait_s` (per arm: `{"left": …, "right": …}`), `min_separation`,
+    /// `pen_down_mm`, `wait_s`, `time_s` (per arm: `{"left": …, "right": …}`; `time_s` by
+    /// activity), `min_separation`,
     /// `arm_margin_mm`, `min_table_clearance`, `min_canvas_clearance`, `verified_samples`,
     /// `sample_interval_s`, `max_joint_speed`.
     #[getter]
@@ -605,7 +612,10 @@ fn place(py: Python<'_>, cell: Option<&Bound<'_, Cell>>) -> PyResult<Placement> 
 /// - `table_margin_mm` (5): verified distance above the table and the canvas;
 /// - `sample_interval_s` (the cell's `safety.sample_interval_s`): verification interval;
 /// - `table_z_m` (the canvas origin's height): the table top;
-/// - `max_rounds` (4); `single_arm` (True): also time one arm drawing everything.
+/// - `max_rounds` (4); `single_arm` (True): also time one arm drawing everything;
+/// - `arms` (`"auto"`): `"both"` (each arm its half), `"left"` / `"right"` (that arm draws
+///   everything, the other stays parked), or `"auto"`: both, unless the single-arm
+///   comparison finds one arm alone faster — then that arm (`summary["arms"]` says which).
 ///
 /// `ScheduleParameterError` for a value out of range, `ScheduleError` when the run cannot
 /// be built (e.g. a colour without a rack slot) or stays unsafe, a `KinematicsError` when an
@@ -623,6 +633,7 @@ fn place(py: Python<'_>, cell: Option<&Bound<'_, Cell>>) -> PyResult<Placement> 
     table_z_m=None,
     max_rounds=None,
     single_arm=None,
+    arms=None,
 ))]
 #[allow(clippy::too_many_arguments)]
 fn schedule(
@@ -637,6 +648,7 @@ fn schedule(
     table_z_m: Option<f64>,
     max_rounds: Option<i64>,
     single_arm: Option<bool>,
+    arms: Option<&str>,
 ) -> PyResult<Schedule> {
     let given = Given {
         centre_band_mm: checked("centre_band_mm", centre_band_mm, Min::NonNegative)?,
@@ -654,6 +666,16 @@ fn schedule(
             })
             .transpose()?,
         single_arm,
+        arms: arms
+            .map(|a| {
+                Arms::parse(a).ok_or_else(|| {
+                    sched_param(
+                        "arms",
+                        format!("must be 'auto', 'both', 'left' or 'right', got {a:?}"),
+                    )
+                })
+            })
+            .transpose()?,
     };
     let placement = place(py, cell)?;
     let params = given.apply(&placement);

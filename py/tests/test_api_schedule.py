@@ -35,7 +35,9 @@ ACTIVITIES = {
     "home",
 }
 SUMMARY_KEYS = {
+    "arms",
     "makespan_s",
+    "two_arm_makespan_s",
     "single_arm_makespan_s",
     "single_arm_method",
     "makespan_ratio",
@@ -48,6 +50,7 @@ SUMMARY_KEYS = {
     "pen_up_travel_mm",
     "pen_down_mm",
     "wait_s",
+    "time_s",
     "min_separation",
     "arm_margin_mm",
     "min_table_clearance",
@@ -65,6 +68,7 @@ PARAMS = {
     "table_z_m",
     "max_rounds",
     "single_arm",
+    "arms",
 }
 N = 60
 
@@ -94,7 +98,9 @@ def plan() -> ldcore.Plan:
 
 @pytest.fixture(scope="module")
 def sched(plan: ldcore.Plan) -> ldcore.Schedule:
-    return ldcore.schedule(plan)
+    # both arms, each its half (on the small built-in canvas one arm alone may be faster,
+    # which arms="auto" would pick)
+    return ldcore.schedule(plan, arms="both")
 
 
 def test_every_stroke_once_in_plan_order(plan: ldcore.Plan, sched: ldcore.Schedule) -> None:
@@ -147,11 +153,16 @@ def test_summary(sched: ldcore.Schedule) -> None:
     for key in ("pen_up_travel_mm", "pen_down_mm", "wait_s"):
         assert s[key]["left"] >= 0 and s[key]["right"] >= 0
     assert set(sched.params) == PARAMS
-    assert (
-        sched.params
-        == ldcore.default_schedule_params()
-        == ldcore.default_schedule_params(ldcore.Cell.default())
-    )
+    assert s["arms"] == "both" and s["two_arm_makespan_s"] == s["makespan_s"]
+    for side in ("left", "right"):
+        use = s["time_s"][side]
+        assert set(use) == {"drawing", "travel", "pen_changes", "retreats", "waiting", "home"}
+        assert math.isclose(sum(use.values()), getattr(sched, side).end_s, rel_tol=1e-9)
+        assert math.isclose(use["waiting"], s["wait_s"][side], rel_tol=1e-12)
+    defaults = ldcore.default_schedule_params()
+    assert defaults["arms"] == "auto"
+    assert sched.params == {**defaults, "arms": "both"}
+    assert defaults == ldcore.default_schedule_params(ldcore.Cell.default())
     assert sched.params["max_rounds"] == 4 and sched.params["single_arm"] is True
     assert sched.cell.to_toml() == ldcore.Cell.default().to_toml()
     assert "makespan" in repr(sched)
@@ -202,7 +213,7 @@ def test_same_run_as_the_cli(plan: ldcore.Plan, sched: ldcore.Schedule, tmp_path
     plan.to_mcap(tmp_path / "plan.mcap")
     out = tmp_path / "run"
     r = subprocess.run(
-        [ld_cli(), "run", str(tmp_path / "plan.mcap"), "-o", str(out), "--json"],
+        [ld_cli(), "run", str(tmp_path / "plan.mcap"), "-o", str(out), "--json", "--arms", "both"],
         capture_output=True,
         text=True,
     )
@@ -279,6 +290,7 @@ def test_parameters(plan: ldcore.Plan, sched: ldcore.Schedule) -> None:
         ({"sample_interval_s": 0.0}, "sample_interval_s"),
         ({"arm_margin_mm": math.inf}, "arm_margin_mm"),
         ({"max_rounds": 0}, "max_rounds"),
+        ({"arms": "middle"}, "arms"),
         # refused by ld-sched itself: the parking places are not that far apart
         ({"clearance_mm": 5000.0}, "clearance_mm"),
     ]
@@ -293,13 +305,33 @@ def test_parameters(plan: ldcore.Plan, sched: ldcore.Schedule) -> None:
         with pytest.raises(ScheduleParameterError):
             sched.sample(dt)
     # a parameter changes the run; single_arm=False skips the comparison
-    quick = ldcore.schedule(plan, single_arm=False, max_rounds=2)
+    quick = ldcore.schedule(plan, single_arm=False, max_rounds=2, arms="both")
     assert quick.params["single_arm"] is False and quick.params["max_rounds"] == 2
     assert quick.summary["single_arm_makespan_s"] is None
     assert math.isclose(quick.makespan_s, sched.makespan_s)
-    banded = ldcore.schedule(plan, centre_band_mm=30.0)
+    banded = ldcore.schedule(plan, centre_band_mm=30.0, arms="both")
     assert banded.stroke_shared.sum() > 0
     assert banded.summary["shared_strokes"] == banded.stroke_shared.sum()
+
+
+def test_one_arm_alone(plan: ldcore.Plan, sched: ldcore.Schedule) -> None:
+    alone = ldcore.schedule(plan, arms="right")
+    s = alone.summary
+    assert s["arms"] == "right" and s["two_arm_makespan_s"] is None
+    assert s["strokes"] == {"left": 0, "right": N}
+    assert alone.left.strokes.size == 0 and alone.right.strokes.tolist() == list(range(N))
+    assert s["pen_changes"]["left"] == 0 and s["time_s"]["left"]["drawing"] == 0
+    assert set(alone.stroke_arm.tolist()) == {1}
+    assert s["min_separation"]["distance_mm"] >= s["arm_margin_mm"]
+    # auto: both arms, or the one arm alone when that is faster — never slower than both
+    auto = ldcore.schedule(plan)
+    a = auto.summary
+    assert a["arms"] in ("both", "left", "right")
+    assert math.isclose(a["two_arm_makespan_s"], sched.makespan_s, rel_tol=1e-12)
+    assert auto.makespan_s <= sched.makespan_s + 1e-9
+    if a["arms"] != "both":
+        assert auto.makespan_s < sched.makespan_s
+        assert a["strokes"][a["arms"]] == N
 
 
 def test_rack_without_slot(plan: ldcore.Plan, sched: ldcore.Schedule) -> None:

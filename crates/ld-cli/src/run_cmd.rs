@@ -15,7 +15,7 @@ use ld_core::atomic::write_bytes;
 use ld_core::plan_io::read_plan;
 use ld_kin::Side;
 use ld_sched::trace::{TraceParams, write_run_mcap};
-use ld_sched::{RunParams, SchedError};
+use ld_sched::{Arms, RunParams, SchedError};
 
 use crate::BadInput;
 use crate::cell_cmd::load_cell;
@@ -46,9 +46,15 @@ pub struct RunArgs {
     /// most 50 000 samples for long runs; a rate given here is kept as it is).
     #[arg(long)]
     pub trace_hz: Option<f64>,
-    /// Skip the single-arm comparison (one arm drawing everything).
+    /// Skip the single-arm comparison (one arm drawing everything; without it `--arms auto`
+    /// uses both arms).
     #[arg(long)]
     pub no_single_arm: bool,
+    /// Which arms draw: `auto` (both, each its half, unless one arm alone would finish
+    /// sooner), `both`, `left` or `right` (that arm draws everything, the other stays
+    /// parked at its rack).
+    #[arg(long, default_value = "auto", value_parser = ["auto", "both", "left", "right"])]
+    pub arms: String,
 }
 
 fn bad(e: SchedError) -> anyhow::Error {
@@ -97,6 +103,12 @@ pub fn run_run(args: &RunArgs, interactive: bool) -> anyhow::Result<()> {
     let mut params = RunParams::for_placement(&placement);
     params.sched.centre_band_mm = args.centre_band_mm;
     params.single_arm = !args.no_single_arm;
+    params.arms = Arms::parse(&args.arms).ok_or_else(|| {
+        BadInput(format!(
+            "--arms: auto, both, left or right (got {})",
+            args.arms
+        ))
+    })?;
     let run = ld_sched::run(&plan, &placement, &params).map_err(bad)?;
     sp.finish_and_clear();
     let t_sched = t1.elapsed();
@@ -158,8 +170,12 @@ pub fn run_run(args: &RunArgs, interactive: bool) -> anyhow::Result<()> {
             println!("{summary}");
         }
     } else {
+        let who = match s.arms.as_str() {
+            "both" => "two arms".to_owned(),
+            one => format!("the {one} arm alone"),
+        };
         eprintln!(
-            "{} strokes on two arms: makespan {:.0} s (one arm: {:.0} s, ratio {:.2}); pen changes {} + {}",
+            "{} strokes on {who}: makespan {:.0} s (one arm: {:.0} s, ratio {:.2}); pen changes {} + {}",
             plan.strokes.len(),
             s.makespan_s,
             s.single_arm_makespan_s,
@@ -167,6 +183,13 @@ pub fn run_run(args: &RunArgs, interactive: bool) -> anyhow::Result<()> {
             s.pen_changes.left,
             s.pen_changes.right
         );
+        if s.arms != "both"
+            && let Some(two) = s.two_arm_makespan_s
+        {
+            eprintln!(
+                "  (both arms would take {two:.0} s here: they get in each other's way; --arms both to use them anyway)"
+            );
+        }
         eprintln!(
             "verified every {:.0} ms: closest approach of the arms {:.1} mm (margin {:.0} mm) at t = {:.1} s, {}",
             s.sample_interval_s * 1e3,

@@ -107,6 +107,55 @@ fn run_writes_everything_and_reruns_its_plan() {
     assert!(out2.join("run.mcap").is_file());
 }
 
+#[test]
+fn one_arm_draws_everything_when_asked() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = scene_file(dir.path());
+    let out = dir.path().join("out");
+    let o = ld_cli(&[
+        "run",
+        "--scene",
+        s(&scene),
+        "-n",
+        "20",
+        "-k",
+        "2",
+        "-o",
+        s(&out),
+        "--no-gif",
+        "--json",
+        "--arms",
+        "left",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["arms"], "left", "{v}");
+    assert_eq!(v["strokes"]["left"], 20);
+    assert_eq!(v["strokes"]["right"], 0);
+    assert_eq!(v["pen_changes"]["right"], 0);
+    assert!(v["two_arm_makespan_s"].is_null());
+    // the right arm's program draws nothing
+    let right = std::fs::read_to_string(out.join("right.script")).unwrap();
+    assert!(!right.contains("Stroke {"), "{right}");
+    let left = std::fs::read_to_string(out.join("left.script")).unwrap();
+    assert!(left.contains("Stroke {"));
+    // a bad choice: one line, exit 2, nothing written
+    let bad = dir.path().join("bad");
+    let o = ld_cli(&[
+        "run",
+        "--scene",
+        s(&scene),
+        "-o",
+        s(&bad),
+        "--arms",
+        "middle",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(!bad.exists());
+}
+
 fn expect_bad(args: &[&str], out: &Path, needle: &str) {
     let o = ld_cli(args);
     let err = String::from_utf8_lossy(&o.stderr);

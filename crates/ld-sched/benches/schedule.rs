@@ -1,6 +1,8 @@
-//! Scheduling benchmark: a 2000-stroke plan (the synthetic 512 × 512 scene, k = 4) on the
-//! built-in cell — schedule + verification at the cell's 10 ms + run.mcap (target ≤ 3 s).
-//! The single-arm comparison is left out (it is a second planning of every stroke).
+//! Scheduling benchmark: a 2000-stroke plan (the synthetic 512 × 512 scene, k = 4, 700-odd
+//! pen changes) on both arms — schedule + verification at the cell's 10 ms + run.mcap
+//! (target ≤ 3 s) — on the demo cell (`cells/wide.toml`) and on the small built-in cell
+//! (where the arms mostly take turns, so the run and its verification are longer). The
+//! single-arm comparison is left out (it is a second planning of every stroke).
 #![allow(missing_docs, clippy::unwrap_used, clippy::expect_used)]
 
 use std::hint::black_box;
@@ -8,9 +10,9 @@ use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use ld_core::PlanParams;
-use ld_kin::Placement;
-use ld_sched::RunParams;
+use ld_kin::{Cell, Placement};
 use ld_sched::trace::{TraceParams, run_mcap_bytes};
+use ld_sched::{Arms, RunParams};
 
 fn bench(c: &mut Criterion) {
     let scene = ld_core::synthetic::scene(512, 512);
@@ -22,18 +24,26 @@ fn bench(c: &mut Criterion) {
     let plan = ld_core::plan_scene(&scene, &params, &mut |_, _, _| {})
         .unwrap()
         .plan;
-    let placement = Placement::default_cell().unwrap();
-    let mut rp = RunParams::for_placement(&placement);
-    rp.single_arm = false;
+    let demo = Cell::from_toml_str(include_str!("../cells/wide.toml")).unwrap();
+    let cells = [
+        ("demo cell", Placement::new(&demo).unwrap()),
+        ("built-in cell", Placement::default_cell().unwrap()),
+    ];
     let mut g = c.benchmark_group("schedule_2000");
     g.sample_size(10).measurement_time(Duration::from_secs(30));
-    g.bench_function("schedule+verify+mcap", |b| {
-        b.iter(|| {
-            let run = ld_sched::run(&plan, &placement, &rp).unwrap();
-            let bytes = run_mcap_bytes(&plan, &placement, &run, &TraceParams::default()).unwrap();
-            black_box(bytes.len())
-        })
-    });
+    for (name, placement) in &cells {
+        let mut rp = RunParams::for_placement(placement);
+        rp.single_arm = false;
+        rp.arms = Arms::Both;
+        g.bench_function(format!("schedule+verify+mcap, {name}"), |b| {
+            b.iter(|| {
+                let run = ld_sched::run(&plan, placement, &rp).unwrap();
+                let bytes =
+                    run_mcap_bytes(&plan, placement, &run, &TraceParams::default()).unwrap();
+                black_box(bytes.len())
+            })
+        });
+    }
     g.finish();
 }
 

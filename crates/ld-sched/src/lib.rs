@@ -19,7 +19,7 @@ pub mod verify;
 pub mod zones;
 
 pub use error::{Result, SchedError};
-pub use run::{Run, RunParams, run};
+pub use run::{Arms, Run, RunParams, run};
 pub use scheduler::{SchedParams, Schedule, schedule};
 pub use summary::Summary;
 pub use timeline::{Activity, ArmTimeline, RackStep, Segment, Timeline};

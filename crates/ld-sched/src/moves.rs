@@ -33,9 +33,12 @@ pub fn park_state(placement: &Placement, side: Side) -> Result<Joints> {
         .map_err(|e| SchedError::kin(format!("{side} arm, parking place above its rack"), e))
 }
 
-/// Joint change between the samples at which a motion's zones are measured (rad): 0.01 rad
-/// moves a point 0.9 m from the axis by 9 mm, within the scheduler's 10 mm tolerance.
-pub const EXTENT_STEP_RAD: f64 = 0.01;
+/// Joint change between the samples at which a motion's zones are measured (rad). A zone's
+/// boxes hold every measured state of its window, and so (boxes are convex) the chords
+/// between consecutive states; a link point strays from its chord by at most r·θ²/8 — under
+/// 1 mm for θ = 0.05 rad (this step plus the path's own sample spacing) at r = 1 m, well
+/// inside the 10 mm the scheduler's clearance adds to the arm margin.
+pub const ZONE_STEP_RAD: f64 = 0.03;
 
 /// Room a pen-up move leaves to each joint's limits at its end when it can (rad).
 pub const LIMIT_ROOM_RAD: f64 = 1.0;
@@ -122,7 +125,7 @@ impl<'a> ArmPlanner<'a> {
             .placement
             .time_path(path)
             .map_err(|e| SchedError::kin(self.ctx("timing"), e))?;
-        // every sample where some joint has moved ≥ EXTENT_STEP_RAD since the last one measured
+        // every sample where some joint has moved ≥ ZONE_STEP_RAD since the last one measured
         // (the scheduler's clearance has a tolerance for the motion in between), and the ends;
         // a window ends at the first measured sample ZONE_WINDOW_S after its start or
         // ZONE_WINDOW_RAD away from it, and that sample starts the next window too
@@ -135,7 +138,7 @@ impl<'a> ArmPlanner<'a> {
         for (k, s) in samples.iter().enumerate() {
             let due = match &last {
                 None => true,
-                Some(l) => k + 1 == n || (0..6).any(|j| (s.q[j] - l[j]).abs() >= EXTENT_STEP_RAD),
+                Some(l) => k + 1 == n || (0..6).any(|j| (s.q[j] - l[j]).abs() >= ZONE_STEP_RAD),
             };
             if !due {
                 continue;
@@ -237,7 +240,7 @@ impl<'a> ArmPlanner<'a> {
         for (k, s) in path.samples.iter().enumerate() {
             let due = match &last {
                 None => true,
-                Some(l) => k + 1 == n || (0..6).any(|j| (s.q[j] - l[j]).abs() >= EXTENT_STEP_RAD),
+                Some(l) => k + 1 == n || (0..6).any(|j| (s.q[j] - l[j]).abs() >= ZONE_STEP_RAD),
             };
             if !due {
                 continue;
@@ -269,9 +272,16 @@ impl<'a> ArmPlanner<'a> {
 
     /// How far (mm) the pen tip goes into the other half along `path`, at most.
     fn intrusion_mm(&self, path: &ld_kin::JointPath) -> f64 {
+        let mid = 0.5 * self.placement.cell().canvas.width_mm;
         path.samples
             .iter()
-            .map(|s| self.past_middle_mm(&s.q))
+            .map(|s| {
+                let x = (self.canvas_from_world * Point3::from(s.tip_world_m)).x * 1e3;
+                match self.side {
+                    Side::Left => x - mid,
+                    Side::Right => mid - x,
+                }
+            })
             .fold(f64::NEG_INFINITY, f64::max)
     }
 
@@ -424,8 +434,8 @@ impl<'a> ArmPlanner<'a> {
     /// A pen-up move to a place where the body stands at least `need_m` clear of every zone
     /// in `clear_of`, sweeping nothing nearer than `need_m` to `avoid` (where the other arm
     /// stands) on the way: a straight line at hover height outwards along the canvas x axis
-    /// (40 mm at a time, up to 200 mm), a pen-up move to above the rack slot of the pen held,
-    /// or a joint move to the parking place. `None` if none of them will do.
+    /// (40 mm at a time, up to 200 mm) or a pen-up move to above the rack slot of the pen
+    /// held. `None` if none of them will do.
     pub fn retreat(
         &mut self,
         clear_of: &[Zone],
@@ -442,35 +452,50 @@ impl<'a> ArmPlanner<'a> {
         let start_past = self.past_middle_mm(&start_q).max(0.0);
         let tip = p.arm(side).world_from_tip(&start_q);
         let tip_c = self.canvas_from_world * Point3::from(tip.translation.vector);
-        let mut paths = Vec::new();
-        for k in 1..=5 {
-            let target_mm = [tip_c.x * 1e3 + sign * 40.0 * f64::from(k), tip_c.y * 1e3];
-            let hover = p.world_from_tip_on_canvas(side, target_mm, p.cell().pen.hover_mm);
-            match p.plan_travel(side, &start_q, &hover) {
-                Ok(path) if self.intrusion_mm(&path) <= start_past + 1e-6 => paths.push(path),
-                _ => break,
-            }
-        }
-        let slot = self.holding.unwrap_or(0);
-        if let Ok(above) = p.world_from_tip_at_rack(side, slot, self.rack_height_mm()) {
-            let what = self.ctx("retreat to the rack");
-            if let Ok(path) = self.pen_up_move(&above, &what, start_past, slot) {
-                paths.push(path);
-            }
-        }
-        if let Ok(park) = park_state(p, side)
-            && let Ok(path) =
-                p.plan_joint_move(side, Motion::Named(self.ctx("retreat")), &start_q, &park)
-        {
-            paths.push(path);
-        }
-        for path in paths {
-            let Some(q_end) = path.last_q().copied() else {
+        // candidates in turn, the cheap test first: where it ends, clear of the job?
+        for k in 1..=6 {
+            let target = match k {
+                1..=5 => {
+                    let target_mm = [tip_c.x * 1e3 + sign * 40.0 * f64::from(k), tip_c.y * 1e3];
+                    p.world_from_tip_on_canvas(side, target_mm, p.cell().pen.hover_mm)
+                }
+                _ => {
+                    let slot = self.holding.unwrap_or(0);
+                    match p.world_from_tip_at_rack(side, slot, self.rack_height_mm()) {
+                        Ok(t) => t,
+                        Err(_) => continue,
+                    }
+                }
+            };
+            let Ok(q_end) = p.ik_tip(side, &target, &start_q) else {
                 continue;
             };
             let end = self.zone_at(&q_end, 0.0, 0.0);
             if !clear_of.iter().all(|c| end.clear_of(c, need_m)) {
                 continue;
+            }
+            let path = if k <= 5 {
+                match p.plan_travel(side, &start_q, &target) {
+                    Ok(path) if self.intrusion_mm(&path) <= start_past + 1e-6 => path,
+                    _ => continue,
+                }
+            } else {
+                let what = self.ctx("retreat to the rack");
+                let slot = self.holding.unwrap_or(0);
+                match self.pen_up_move(&target, &what, start_past, slot) {
+                    Ok(path) => path,
+                    Err(_) => continue,
+                }
+            };
+            let Some(q_path_end) = path.last_q().copied() else {
+                continue;
+            };
+            if q_path_end != q_end {
+                // the path ended on another equivalent state: measure that one
+                let end = self.zone_at(&q_path_end, 0.0, 0.0);
+                if !clear_of.iter().all(|c| end.clear_of(c, need_m)) {
+                    continue;
+                }
             }
             let mv = self.finish(Activity::Retreat, &path)?;
             if mv.zones.iter().all(|z| z.clear_of(avoid, need_m)) {

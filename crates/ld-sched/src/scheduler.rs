@@ -357,6 +357,8 @@ pub struct Overrides {
     pub shared: Vec<bool>,
     /// Extra clearance per stroke (mm).
     pub extra_mm: Vec<f64>,
+    /// One arm draws every stroke (the other stays parked), instead of each its half.
+    pub only: Option<Side>,
 }
 
 /// Schedules `plan` on the two arms.
@@ -381,6 +383,10 @@ pub fn schedule(
     for (i, a) in assignments.iter_mut().enumerate() {
         if overrides.shared.get(i).copied().unwrap_or(false) {
             a.shared = true;
+        }
+        if let Some(side) = overrides.only {
+            a.side = side;
+            a.shared = false;
         }
     }
     check_racks(plan, placement, &assignments)?;

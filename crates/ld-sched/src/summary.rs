@@ -59,8 +59,13 @@ pub struct JointSpeed {
 /// The run summary (also the `--json` output of `ld-cli run`, under `run`).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Summary {
+    /// Which arms drew: `both`, or `left` / `right` when one arm drew everything (asked for,
+    /// or chosen because one arm alone was faster than the two getting in each other's way).
+    pub arms: String,
     /// When the later arm is done (s).
     pub makespan_s: f64,
+    /// The two arms' makespan when both were scheduled (s; `None` if only one arm was).
+    pub two_arm_makespan_s: Option<f64>,
     /// One arm drawing everything (s).
     pub single_arm_makespan_s: f64,
     /// How the single-arm figure was found.
@@ -133,6 +138,15 @@ impl TimeUse {
     }
 }
 
+impl Summary {
+    /// Records which arm drew alone (`None`: both) and the two arms' makespan if scheduled.
+    pub fn with_arms(mut self, alone: Option<Side>, two_arm_makespan_s: Option<f64>) -> Self {
+        self.arms = alone.map_or("both", Side::name).into();
+        self.two_arm_makespan_s = two_arm_makespan_s;
+        self
+    }
+}
+
 fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
@@ -187,7 +201,9 @@ impl Summary {
         let count = |side: Side| sched.assignments.iter().filter(|a| a.side == side).count();
         let _ = plan;
         Self {
+            arms: "both".into(),
             makespan_s: makespan,
+            two_arm_makespan_s: Some(makespan),
             single_arm_makespan_s: single.0,
             single_arm_method: single.1.to_owned(),
             makespan_ratio: makespan / single.0,

@@ -216,8 +216,11 @@ pub fn write_run_mcap<W: Write + Seek>(
     let sched = &run.schedule;
     let timeline = &sched.timeline;
     let makespan = timeline.makespan_s();
+    // zstd level 1: files about 8 % larger than at the default level, written in about 30 %
+    // less time (2000-stroke run: 32.4 vs 30.2 MB, 0.72 vs 1.0 s)
     let opts = mcap::WriteOptions::new()
         .compression(Some(mcap::Compression::Zstd))
+        .compression_level(1)
         .profile("layered-depth")
         .chunk_size(Some(4 << 20));
     let mut out = Out {

@@ -268,15 +268,24 @@ fn verify_range(
         offending_strokes: BTreeSet::new(),
     };
     let mut worst_miss = 0.0;
+    // the segment whose standstill capsules `caps` holds, per arm
+    let mut held: [Option<usize>; 2] = [None, None];
+    let mut touching = [false; 2];
     for k in k0..k1 {
         let t = (k as f64 * dt).min(makespan);
-        let mut touching = [false; 2];
         for side in Side::BOTH {
             let i = side.index();
             let arm = timeline.arm(side);
             let segs = &arm.segments;
             while cursor[i] + 1 < segs.len() && segs[cursor[i] + 1].t0_s <= t {
                 cursor[i] += 1;
+            }
+            // an arm standing still (a wait, or done before the other) keeps its capsules
+            let still = segs.is_empty()
+                || !segs[cursor[i]].moving()
+                || t >= segs[cursor[i]].t1_s() && cursor[i] + 1 == segs.len();
+            if still && held[i] == Some(cursor[i]) {
+                continue;
             }
             let q = if segs.is_empty() {
                 arm.q0
@@ -285,6 +294,7 @@ fn verify_range(
                 segs[cursor[i]].q_at(t)
             };
             bodies[i].capsules_into(placement, &q, &mut caps[i]);
+            held[i] = still.then_some(cursor[i]);
         }
         let mut violated = false;
         let mut consider = |check: Check,
