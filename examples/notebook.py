@@ -118,17 +118,39 @@ print("wrote", sorted(p.name for p in OUT.iterdir()))
 #
 # `ldcore.schedule(plan, cell)` assigns each stroke to the canvas half that holds most of it,
 # runs both UR5e arms concurrently in plan order with pen changes at their own racks, and
-# verifies the whole timeline (exact capsule distances every 10 ms). The built-in cell's racks
-# hold 8 pens, so this plan uses 4 colours, grouped by colour inside each depth frame to keep
-# pen changes few.
+# verifies the whole timeline (exact capsule distances every 10 ms). Two arms need room: this
+# is the demo cell (`crates/ld-sched/cells/wide.toml`), a 560 mm canvas between two facing
+# arms with the pen racks along its edges. On the small built-in cell one arm alone is faster,
+# and `arms="auto"` (the default) would draw with one. The racks hold 8 pens, so this plan uses
+# 4 colours, grouped by colour inside each depth frame to keep pen changes few.
 
 # %%
+DEMO_CELL = """
+[canvas]
+width_mm = 560.0
+height_mm = 560.0
+origin_m = [-0.28, -0.28, 0.0]
+[arms.left]
+base_origin_m = [-0.62, 0.0, 0.0]
+[arms.left.rack]
+origin_m = [-0.36, -0.105, 0.0]
+rpy_rad = [0.0, 0.0, 1.5707963267948966]
+[arms.right]
+base_origin_m = [0.62, 0.0, 0.0]
+[arms.right.rack]
+origin_m = [0.36, 0.105, 0.0]
+rpy_rad = [0.0, 0.0, -1.5707963267948966]
+"""
+cell = ldcore.Cell.from_toml(DEMO_CELL)
 plan4 = ldcore.plan(scene, n=300, k=4, group_colors=True)
-sched = ldcore.schedule(plan4)
+sched = ldcore.schedule(plan4, cell)
 s = sched.summary
 one_arm = s["single_arm_makespan_s"]
-print(f"makespan {s['makespan_s'] / 60:.1f} min (one arm alone: {one_arm / 60:.1f} min)")
+print(f"{s['arms']} arms: makespan {s['makespan_s'] / 60:.1f} min", end=" ")
+print(f"(one arm alone: {one_arm / 60:.1f} min, ratio {s['makespan_ratio']:.2f})")
 closest = s["min_separation"]["distance_mm"]
 print(f"pen changes {s['pen_changes']}, closest approach {closest:.1f} mm")
+use = {k: round(v) for k, v in s["time_s"]["left"].items()}
+print("where the left arm's time goes (s):", use)
 sched.to_mcap(OUT / "run.mcap")
 print("strokes per arm:", np.bincount(sched.stroke_arm, minlength=2))
