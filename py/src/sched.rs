@@ -12,6 +12,7 @@ use ld_core::atomic::write_bytes;
 use ld_kin::{JOINTS, Placement, Side};
 use ld_sched::timeline::{Activity, ArmTimeline as ArmSegments, RackStep};
 use ld_sched::trace::{TraceParams, run_mcap_bytes};
+use ld_sched::urscript::SyncTarget;
 use ld_sched::{Arms, Run, RunParams};
 use numpy::{PyArray1, PyArray2};
 use pyo3::exceptions::PyValueError;
@@ -559,12 +560,22 @@ impl Schedule {
     }
 
     /// The URScript program of one arm (`"left"` or `"right"`), as `ld-cli run` writes to
-    /// `left.script` / `right.script`.
-    fn urscript(&self, side: &str) -> PyResult<String> {
+    /// `left.script` / `right.script`; `sync` is where it reaches the handshake coordinator
+    /// (`python -m ldcore.sync`), `"HOST[:PORT]"` (default `"192.168.1.100:30100"`).
+    #[pyo3(signature = (side, sync=None))]
+    fn urscript(&self, side: &str, sync: Option<&str>) -> PyResult<String> {
         let side = parse_side(side)?;
+        let target = match sync {
+            None => SyncTarget::default(),
+            Some(s) => SyncTarget::parse(s).ok_or_else(|| {
+                sched_param("sync", format!("must be 'HOST' or 'HOST:PORT', got {s:?}"))
+            })?,
+        };
         Ok(ld_sched::urscript::program(
             &self.placement,
-            self.run.schedule.timeline.arm(side),
+            &self.run.schedule.timeline,
+            side,
+            &target,
         ))
     }
 

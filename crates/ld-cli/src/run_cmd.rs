@@ -15,6 +15,7 @@ use ld_core::atomic::write_bytes;
 use ld_core::plan_io::read_plan;
 use ld_kin::Side;
 use ld_sched::trace::{TraceParams, write_run_mcap};
+use ld_sched::urscript::SyncTarget;
 use ld_sched::{Arms, RunParams, SchedError};
 
 use crate::BadInput;
@@ -50,6 +51,10 @@ pub struct RunArgs {
     /// uses both arms).
     #[arg(long)]
     pub no_single_arm: bool,
+    /// Where the URScript programs reach the handshake coordinator (`python -m ldcore.sync`),
+    /// HOST[:PORT].
+    #[arg(long, default_value = "192.168.1.100:30100")]
+    pub sync: String,
     /// Which arms draw: `auto` (both, each its half, unless one arm alone would finish
     /// sooner), `both`, `left` or `right` (that arm draws everything, the other stays
     /// parked at its rack).
@@ -83,6 +88,14 @@ pub fn run_run(args: &RunArgs, interactive: bool) -> anyhow::Result<()> {
     {
         return Err(BadInput(format!("--trace-hz must be > 0 (got {hz})")).into());
     }
+    let sync = SyncTarget::parse(&args.sync)
+        .ok_or_else(|| BadInput(format!("--sync: HOST[:PORT] (got {})", args.sync)))?;
+    let arms = Arms::parse(&args.arms).ok_or_else(|| {
+        BadInput(format!(
+            "--arms: auto, both, left or right (got {})",
+            args.arms
+        ))
+    })?;
     let t0 = Instant::now();
     let (_cell, placement) = load_cell(args.cell.as_ref())?;
     let staging = Staging::new(&args.out)?;
@@ -103,12 +116,7 @@ pub fn run_run(args: &RunArgs, interactive: bool) -> anyhow::Result<()> {
     let mut params = RunParams::for_placement(&placement);
     params.sched.centre_band_mm = args.centre_band_mm;
     params.single_arm = !args.no_single_arm;
-    params.arms = Arms::parse(&args.arms).ok_or_else(|| {
-        BadInput(format!(
-            "--arms: auto, both, left or right (got {})",
-            args.arms
-        ))
-    })?;
+    params.arms = arms;
     let run = ld_sched::run(&plan, &placement, &params).map_err(bad)?;
     sp.finish_and_clear();
     let t_sched = t1.elapsed();
@@ -128,7 +136,7 @@ pub fn run_run(args: &RunArgs, interactive: bool) -> anyhow::Result<()> {
         .map_err(|e| BadInput(format!("cannot write {}: {e}", mcap_path.display())))?;
     write_run_mcap(BufWriter::new(file), &plan, &placement, &run, &trace).map_err(bad)?;
     for side in Side::BOTH {
-        let script = ld_sched::urscript::program(&placement, run.schedule.timeline.arm(side));
+        let script = ld_sched::urscript::program(&placement, &run.schedule.timeline, side, &sync);
         write_bytes(
             &staging.path(&format!("{}.script", side.name())),
             script.as_bytes(),

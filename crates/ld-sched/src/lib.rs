@@ -8,6 +8,7 @@ pub mod assignment;
 pub mod body;
 pub mod capsules;
 pub mod error;
+pub mod handshake;
 pub mod moves;
 pub mod run;
 pub mod scheduler;

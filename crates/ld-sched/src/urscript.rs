@@ -4,17 +4,58 @@
 //! the TCP (`set_tcp`). Pen-down parts of a stroke (descend, approach, draw, lift) become
 //! `movel` through the path's waypoints at the phase's pen-tip speed (draw, approach or travel
 //! speed, m/s) with a small blend; pen-up moves become `movej` through joint waypoints at the
-//! highest joint speed the timed path uses (rad/s) and the cell's joint acceleration. Waits for
-//! the other arm are `sleep`s of the scheduled length; the pen is gripped and released with
-//! tool digital output 0. The timing is open loop: on a real cell, replace each `sleep` that
-//! waits for the other arm by a handshake (e.g. a digital input the other controller sets).
+//! highest joint speed the timed path uses (rad/s) and the cell's joint acceleration; the pen
+//! is gripped and released with tool digital output 0.
+//!
+//! The two programs keep the verified order with the handshake of [`crate::handshake`]: at
+//! its sync points a program calls `ld_sync(done, need)`, which reports to the coordinator
+//! (`python -m ldcore.sync` on a PC both controllers reach, [`SyncTarget`]) how many of its
+//! windows are done and, if it needs more of the other arm's than it knows of, waits until
+//! the coordinator says the other arm has done them. The scheduled waits need no `sleep`.
 
 use std::fmt::Write as _;
 
 use ld_kin::{Joints, Phase, Placement, Pose, Side};
 use nalgebra::Point3;
 
-use crate::timeline::{Activity, ArmTimeline, RackStep};
+use crate::handshake::{SyncPoint, sync_points};
+use crate::timeline::{Activity, RackStep, Timeline};
+
+/// Where the programs reach the handshake coordinator.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SyncTarget {
+    /// Host name or IP address of the PC running `python -m ldcore.sync`.
+    pub host: String,
+    /// Its TCP port.
+    pub port: u16,
+}
+
+impl Default for SyncTarget {
+    fn default() -> Self {
+        Self {
+            host: "192.168.1.100".into(),
+            port: 30100,
+        }
+    }
+}
+
+impl SyncTarget {
+    /// Parses `HOST:PORT` (or `HOST`, port 30100).
+    pub fn parse(s: &str) -> Option<Self> {
+        let (host, port) = match s.rsplit_once(':') {
+            Some((h, p)) => (h, p.parse().ok()?),
+            None => (s, Self::default().port),
+        };
+        let ok = !host.is_empty()
+            && host
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '.' || c == '-');
+        ok.then(|| Self {
+            host: host.to_owned(),
+            port,
+        })
+    }
+}
 
 fn pose_str(p: &Pose) -> String {
     let t = p.translation.vector;
@@ -32,9 +73,21 @@ fn joints_str(q: &Joints) -> String {
     )
 }
 
-/// The URScript program of one arm.
-pub fn program(placement: &Placement, arm: &ArmTimeline) -> String {
-    let side: Side = arm.side;
+fn sync_call(s: &mut String, p: &SyncPoint) {
+    let _ = writeln!(s, "  ld_sync({}, {})", p.window, p.need);
+}
+
+/// The URScript program of `side`'s arm in `timeline`, reaching the coordinator at `sync`.
+pub fn program(
+    placement: &Placement,
+    timeline: &Timeline,
+    side: Side,
+    sync: &SyncTarget,
+) -> String {
+    let arm = timeline.arm(side);
+    let points = sync_points(timeline);
+    let points = &points[side.index()];
+    let mut next_point = 0;
     let pa = placement.arm(side);
     let model = &pa.model;
     let g = model.geometry();
@@ -55,15 +108,54 @@ pub fn program(placement: &Placement, arm: &ArmTimeline) -> String {
         arm.segments.len(),
         arm.end_s()
     );
+    let _ = writeln!(s, "# Poses: UR base frame, pen tip as TCP.");
     let _ = writeln!(
         s,
-        "# Poses: UR base frame, pen tip as TCP. Timing is open loop: each `sleep` marked"
+        "# Handshake: start `python -m ldcore.sync --port {}` on the PC at LD_SYNC_HOST (both",
+        sync.port
     );
     let _ = writeln!(
         s,
-        "# 'wait for the other arm' should become a handshake on a real cell."
+        "# controllers must reach it), then both programs; ld_sync(done, need) reports this arm's"
+    );
+    let _ = writeln!(
+        s,
+        "# finished windows and waits until the other arm has finished `need` of its own."
     );
     let _ = writeln!(s, "def {name}():");
+    let _ = writeln!(s, "  LD_SYNC_HOST = \"{}\"", sync.host);
+    let _ = writeln!(s, "  LD_SYNC_PORT = {}", sync.port);
+    let _ = writeln!(s, "  global ld_other = 0");
+    let _ = writeln!(s, "  def ld_sync(done, need):");
+    let _ = writeln!(
+        s,
+        "    if need > ld_other:\n      socket_send_line(str_cat(\"{} \", str_cat(to_str(done), str_cat(\" \", to_str(need)))), \"ld\")",
+        side.name()
+    );
+    let _ = writeln!(s, "      while ld_other < need:");
+    let _ = writeln!(s, "        r = socket_read_ascii_float(1, \"ld\", 1.0)");
+    let _ = writeln!(s, "        if r[0] == 1 and r[1] > ld_other:");
+    let _ = writeln!(s, "          ld_other = r[1]");
+    let _ = writeln!(s, "        end");
+    let _ = writeln!(s, "      end");
+    let _ = writeln!(s, "    else:");
+    let _ = writeln!(
+        s,
+        "      socket_send_line(str_cat(\"{} \", str_cat(to_str(done), \" 0\")), \"ld\")",
+        side.name()
+    );
+    let _ = writeln!(s, "    end");
+    let _ = writeln!(s, "  end");
+    let _ = writeln!(
+        s,
+        "  if not socket_open(LD_SYNC_HOST, LD_SYNC_PORT, \"ld\"):"
+    );
+    let _ = writeln!(
+        s,
+        "    popup(str_cat(\"layered-depth: no handshake coordinator at \", LD_SYNC_HOST), error=True)"
+    );
+    let _ = writeln!(s, "    halt");
+    let _ = writeln!(s, "  end");
     let _ = writeln!(s, "  set_tcp({})", pose_str(&tcp));
     let _ = writeln!(
         s,
@@ -77,16 +169,37 @@ pub fn program(placement: &Placement, arm: &ArmTimeline) -> String {
     );
     let tip_pose =
         |q: &Joints| -> Pose { dh0_from_root * model.tool0_pose_chain(q) * pa.tool0_from_tip };
-    for seg in &arm.segments {
+    for (si, seg) in arm.segments.iter().enumerate() {
         let _ = writeln!(s, "  # t = {:.3} s: {:?}", seg.t0_s, seg.activity);
+        // the sync point of the segment's first window
+        while let Some(p) = points
+            .get(next_point)
+            .filter(|p| p.segment == si && p.zone == 0)
+        {
+            sync_call(&mut s, p);
+            next_point += 1;
+        }
         let Some(tp) = &seg.path else {
             let _ = writeln!(
                 s,
-                "  sleep({:.3})  # wait for the other arm",
+                "  # (planned wait {:.3} s for the other arm: the handshake holds this arm)",
                 seg.duration_s
             );
+            // a wait has one window; nothing more to sync inside it
+            while let Some(p) = points.get(next_point).filter(|p| p.segment == si) {
+                sync_call(&mut s, p);
+                next_point += 1;
+            }
             continue;
         };
+        // sync points inside the motion: at the samples where their windows start
+        let inner: Vec<(f64, SyncPoint)> = points[next_point..]
+            .iter()
+            .take_while(|p| p.segment == si)
+            .filter_map(|p| seg.zones.get(p.zone).map(|z| (z.t0_s, *p)))
+            .collect();
+        next_point += inner.len();
+        let mut inner = inner.into_iter().peekable();
         let samples = &tp.path.samples;
         let n = samples.len();
         // highest joint speed of this motion
@@ -111,8 +224,11 @@ pub fn program(placement: &Placement, arm: &ArmTimeline) -> String {
                 .map(|j| (smp.q[j] - last_q[j]).abs())
                 .fold(0.0, f64::max);
             let phase_change = samples.get(k + 1).is_some_and(|nx| nx.phase != smp.phase);
+            let t_k = tp.times_s.get(k).copied().unwrap_or(f64::INFINITY);
+            let sync_here = inner.peek().is_some_and(|(t, _)| *t <= t_k + 1e-12);
             let due = end
                 || phase_change
+                || sync_here
                 || if cartesian {
                     moved_mm >= 2.0
                 } else {
@@ -139,6 +255,13 @@ pub fn program(placement: &Placement, arm: &ArmTimeline) -> String {
             }
             last_q = smp.q;
             last_tip = Some(tip);
+            while let Some((_, p)) = inner.next_if(|(t, _)| *t <= t_k + 1e-12) {
+                sync_call(&mut s, &p);
+            }
+        }
+        // any left (a window starting at the motion's very end)
+        for (_, p) in inner {
+            sync_call(&mut s, &p);
         }
         match seg.activity {
             Activity::Rack {
@@ -162,6 +285,11 @@ pub fn program(placement: &Placement, arm: &ArmTimeline) -> String {
             _ => {}
         }
     }
+    // the report that this arm is done, if the other arm waits for it
+    for p in &points[next_point..] {
+        sync_call(&mut s, p);
+    }
+    let _ = writeln!(s, "  socket_close(\"ld\")");
     let _ = writeln!(s, "end");
     let _ = writeln!(s, "{name}()");
     s

@@ -281,3 +281,119 @@ fn arms_draw_at_the_same_canvas_x_at_once_when_their_bodies_are_apart() {
     let report = verify(&sched.timeline, &p, &params.verify).unwrap();
     assert!(report.worst.is_none(), "{:?}", report.worst);
 }
+
+/// Runs both arms' windows with real durations `factor × planned` (waits take no time of
+/// their own: an arm only stands still at a sync point until the other arm reports enough),
+/// following the sync points exactly as the URScript programs do. Returns the real
+/// intervals of every window per arm, or `None` on a deadlock.
+fn execute(
+    windows: &[Vec<ld_sched::handshake::Window>; 2],
+    waits: &[Vec<bool>; 2],
+    points: &[Vec<ld_sched::handshake::SyncPoint>; 2],
+    factor: &dyn Fn(usize, usize) -> f64,
+) -> Option<[Vec<(f64, f64)>; 2]> {
+    let n = [windows[0].len(), windows[1].len()];
+    let mut next = [0usize; 2]; // next window to start
+    let mut running: [Option<f64>; 2] = [None, None]; // real end of the window under way
+    let mut reported = [0usize; 2];
+    let mut real: [Vec<(f64, f64)>; 2] = [vec![(0.0, 0.0); n[0]], vec![(0.0, 0.0); n[1]]];
+    let sync_at = |a: usize, w: usize| points[a].iter().find(|p| p.window == w);
+    let mut t = 0.0;
+    loop {
+        let mut progressed = true;
+        while progressed {
+            progressed = false;
+            for a in 0..2 {
+                if running[a].is_some() {
+                    continue;
+                }
+                let w = next[a];
+                if let Some(p) = sync_at(a, w) {
+                    if p.window > reported[a] {
+                        reported[a] = p.window;
+                        progressed = true;
+                    }
+                    if reported[1 - a] < p.need {
+                        continue;
+                    }
+                }
+                if w == n[a] {
+                    continue;
+                }
+                let win = windows[a][w];
+                let d = if waits[a][w] {
+                    0.0
+                } else {
+                    (win.t1_s - win.t0_s) * factor(a, w)
+                };
+                real[a][w] = (t, t + d);
+                running[a] = Some(t + d);
+                progressed = true;
+                if d == 0.0 {
+                    running[a] = None;
+                    next[a] += 1;
+                }
+            }
+        }
+        // the next window to end
+        let Some((a, end)) = (0..2)
+            .filter_map(|a| running[a].map(|e| (a, e)))
+            .min_by(|x, y| x.1.total_cmp(&y.1))
+        else {
+            return (next == n).then_some(real);
+        };
+        t = end;
+        running[a] = None;
+        next[a] += 1;
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 8, .. ProptestConfig::default() })]
+
+    #[test]
+    fn the_handshake_keeps_the_planned_order_whatever_the_real_speeds(
+        strokes in strokes_strategy(),
+        speeds in proptest::collection::vec(0.2f64..4.0, 64),
+    ) {
+        use ld_sched::handshake::{sync_points, windows};
+        let plan = plan_with(strokes);
+        let p = wide_cell();
+        let mut params = RunParams::for_placement(&p);
+        params.single_arm = false;
+        params.arms = ld_sched::Arms::Both;
+        let run = ld_sched::run(&plan, &p, &params).unwrap();
+        let tl = &run.schedule.timeline;
+        let w = [windows(&tl.arms[0]), windows(&tl.arms[1])];
+        let waits = [0, 1].map(|a| {
+            w[a].iter().map(|x| !tl.arms[a].segments[x.segment].moving()).collect::<Vec<_>>()
+        });
+        let points = sync_points(tl);
+        let factor = |a: usize, i: usize| speeds[(i * 7 + a * 31) % speeds.len()];
+        let real = execute(&w, &waits, &points, &factor);
+        prop_assert!(real.is_some(), "deadlock");
+        let real = real.unwrap();
+        // every pair of windows under way at the same real time overlaps in planned time
+        let mut j0 = 0;
+        for (i, &(a0, a1)) in real[0].iter().enumerate() {
+            if a1 <= a0 {
+                continue;
+            }
+            while j0 < real[1].len() && real[1][j0].1 <= a0 {
+                j0 += 1;
+            }
+            for (j, &(b0, b1)) in real[1].iter().enumerate().skip(j0) {
+                if b0 >= a1 {
+                    break;
+                }
+                if b1 <= b0 || b1 <= a0 {
+                    continue;
+                }
+                let (l, r) = (w[0][i], w[1][j]);
+                prop_assert!(l.t0_s < r.t1_s + 1e-9 && r.t0_s < l.t1_s + 1e-9,
+                    "left window {} (planned {:.2}..{:.2}) and right window {} (planned {:.2}..{:.2}) run together at {:.2} s",
+                    i, l.t0_s, l.t1_s, j, r.t0_s, r.t1_s, a0.max(b0));
+            }
+        }
+    }
+}
