@@ -13,28 +13,14 @@ import subprocess
 import sys
 import threading
 import time
+from pathlib import Path
 
 import ldcore
 import pytest
 from ldcore.sync import ARMS, Progress, parse_line, serve
 from test_contract_rust import arrays
 
-CELL = """
-[canvas]
-width_mm = 560.0
-height_mm = 560.0
-origin_m = [-0.28, -0.28, 0.0]
-[arms.left]
-base_origin_m = [-0.62, 0.0, 0.0]
-[arms.left.rack]
-origin_m = [-0.36, -0.105, 0.0]
-rpy_rad = [0.0, 0.0, 1.5707963267948966]
-[arms.right]
-base_origin_m = [0.62, 0.0, 0.0]
-[arms.right.rack]
-origin_m = [0.36, 0.105, 0.0]
-rpy_rad = [0.0, 0.0, -1.5707963267948966]
-"""
+DEMO_CELL = Path(__file__).resolve().parents[2] / "crates" / "ld-sched" / "cells" / "wide.toml"
 SYNC = re.compile(r"^\s*ld_sync\((\d+), (\d+)\)\s*$")
 
 
@@ -48,7 +34,7 @@ def scripts() -> dict[str, str]:
         img, a["depth"], a["panoptic"], a["segment_id"], a["segment_isthing"]
     )
     plan = ldcore.plan(scene, n=40, k=3, seed=2)
-    sched = ldcore.schedule(plan, ldcore.Cell.from_toml(CELL), arms="both")
+    sched = ldcore.schedule(plan, ldcore.Cell.from_file(DEMO_CELL), arms="both")
     return {side: sched.urscript(side, sync="127.0.0.1:30999") for side in ARMS}
 
 
