@@ -624,9 +624,9 @@ fn place(py: Python<'_>, cell: Option<&Bound<'_, Cell>>) -> PyResult<Placement> 
 /// - `sample_interval_s` (the cell's `safety.sample_interval_s`): verification interval;
 /// - `table_z_m` (the canvas origin's height): the table top;
 /// - `max_rounds` (4); `single_arm` (True): also time one arm drawing everything;
-/// - `arms` (`"auto"`): `"both"` (each arm its half), `"left"` / `"right"` (that arm draws
-///   everything, the other stays parked), or `"auto"`: both, unless the single-arm
-///   comparison finds one arm alone faster — then that arm (`summary["arms"]` says which).
+/// - `arms` (`"both"`): each arm its half; `"left"` / `"right"`: that arm draws everything,
+///   the other stays parked; `"auto"`: both, unless the single-arm comparison finds one arm
+///   alone faster — then that arm (`summary["arms"]` says which).
 ///
 /// `ScheduleParameterError` for a value out of range, `ScheduleError` when the run cannot
 /// be built (e.g. a colour without a rack slot) or stays unsafe, a `KinematicsError` when an

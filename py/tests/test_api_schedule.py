@@ -98,9 +98,9 @@ def plan() -> ldcore.Plan:
 
 @pytest.fixture(scope="module")
 def sched(plan: ldcore.Plan) -> ldcore.Schedule:
-    # both arms, each its half (on the small built-in canvas one arm alone may be faster,
-    # which arms="auto" would pick)
-    return ldcore.schedule(plan, arms="both")
+    # both arms, each its half: the default (on the small built-in canvas one arm alone may
+    # be faster, which arms="auto" would pick)
+    return ldcore.schedule(plan)
 
 
 def test_every_stroke_once_in_plan_order(plan: ldcore.Plan, sched: ldcore.Schedule) -> None:
@@ -159,10 +159,12 @@ def test_summary(sched: ldcore.Schedule) -> None:
         assert set(use) == {"drawing", "travel", "pen_changes", "retreats", "waiting", "home"}
         assert math.isclose(sum(use.values()), getattr(sched, side).end_s, rel_tol=1e-9)
         assert math.isclose(use["waiting"], s["wait_s"][side], rel_tol=1e-12)
-    defaults = ldcore.default_schedule_params()
-    assert defaults["arms"] == "auto"
-    assert sched.params == {**defaults, "arms": "both"}
-    assert defaults == ldcore.default_schedule_params(ldcore.Cell.default())
+    assert (
+        sched.params
+        == ldcore.default_schedule_params()
+        == ldcore.default_schedule_params(ldcore.Cell.default())
+    )
+    assert sched.params["arms"] == "both"
     assert sched.params["max_rounds"] == 4 and sched.params["single_arm"] is True
     assert sched.cell.to_toml() == ldcore.Cell.default().to_toml()
     assert "makespan" in repr(sched)
@@ -213,7 +215,7 @@ def test_same_run_as_the_cli(plan: ldcore.Plan, sched: ldcore.Schedule, tmp_path
     plan.to_mcap(tmp_path / "plan.mcap")
     out = tmp_path / "run"
     r = subprocess.run(
-        [ld_cli(), "run", str(tmp_path / "plan.mcap"), "-o", str(out), "--json", "--arms", "both"],
+        [ld_cli(), "run", str(tmp_path / "plan.mcap"), "-o", str(out), "--json"],
         capture_output=True,
         text=True,
     )
@@ -324,7 +326,7 @@ def test_one_arm_alone(plan: ldcore.Plan, sched: ldcore.Schedule) -> None:
     assert set(alone.stroke_arm.tolist()) == {1}
     assert s["min_separation"]["distance_mm"] >= s["arm_margin_mm"]
     # auto: both arms, or the one arm alone when that is faster — never slower than both
-    auto = ldcore.schedule(plan)
+    auto = ldcore.schedule(plan, arms="auto")
     a = auto.summary
     assert a["arms"] in ("both", "left", "right")
     assert math.isclose(a["two_arm_makespan_s"], sched.makespan_s, rel_tol=1e-12)

@@ -55,10 +55,10 @@ pub struct RunArgs {
     /// HOST[:PORT].
     #[arg(long, default_value = "192.168.1.100:30100")]
     pub sync: String,
-    /// Which arms draw: `auto` (both, each its half, unless one arm alone would finish
-    /// sooner), `both`, `left` or `right` (that arm draws everything, the other stays
-    /// parked at its rack).
-    #[arg(long, default_value = "auto", value_parser = ["auto", "both", "left", "right"])]
+    /// Which arms draw: `both` (each its half), `auto` (both, unless one arm alone would
+    /// finish sooner: then that arm), `left` or `right` (that arm draws everything, the
+    /// other stays parked at its rack).
+    #[arg(long, default_value = "both", value_parser = ["auto", "both", "left", "right"])]
     pub arms: String,
 }
 
@@ -197,6 +197,8 @@ pub fn run_run(args: &RunArgs, interactive: bool) -> anyhow::Result<()> {
             eprintln!(
                 "  (both arms would take {two:.0} s here: they get in each other's way; --arms both to use them anyway)"
             );
+        } else if s.arms == "both" && s.single_arm_makespan_s < s.makespan_s {
+            eprintln!("  (one arm alone would be faster on this cell: --arms auto draws with it)");
         }
         eprintln!(
             "verified every {:.0} ms: closest approach of the arms {:.1} mm (margin {:.0} mm) at t = {:.1} s, {}",

@@ -1,8 +1,8 @@
 //! The whole step from a plan to a verified two-arm run: schedule, verify, and — if the arms
 //! come too close — serialise the strokes involved and schedule again (a bounded number of
-//! rounds); then the summary. With [`Arms::Auto`] (the default) a cell where the two arms
-//! get in each other's way so much that one arm alone would finish sooner is drawn by that
-//! arm alone, the other parked at its rack.
+//! rounds); then the summary. With [`Arms::Auto`] a cell where the two arms get in each
+//! other's way so much that one arm alone would finish sooner is drawn by that arm alone, the
+//! other parked at its rack.
 
 use ld_core::Plan;
 use ld_kin::{Placement, Side};
@@ -17,9 +17,9 @@ use crate::verify::{VerifyParams, VerifyReport, verify};
 pub enum Arms {
     /// Both, each its half — unless one arm alone is faster (found by the single-arm
     /// comparison, [`RunParams::single_arm`]): then that arm.
-    #[default]
     Auto,
-    /// Both, each its half.
+    /// Both, each its half (the default).
+    #[default]
     Both,
     /// The left arm draws everything; the right arm stays parked.
     Left,
@@ -69,7 +69,7 @@ impl RunParams {
     /// Defaults from the cell.
     pub fn for_placement(placement: &Placement) -> Self {
         Self {
-            arms: Arms::Auto,
+            arms: Arms::Both,
             sched: SchedParams::for_placement(placement),
             verify: VerifyParams::for_placement(placement),
             max_rounds: 4,
