@@ -279,6 +279,15 @@ def test_urscript(sched: ldcore.Schedule) -> None:
         assert "movel" in text and "movej" in text
     with pytest.raises(ValueError, match="left"):
         sched.urscript("middle")
+    # where the handshake coordinator is
+    text = sched.urscript("left", sync="10.0.0.7:4000")
+    assert 'LD_SYNC_HOST = "10.0.0.7"' in text and "LD_SYNC_PORT = 4000" in text
+    assert 'LD_SYNC_HOST = "192.168.1.100"' in sched.urscript("right")
+    assert "LD_SYNC_PORT = 30100" in sched.urscript("right", sync="pc-1")
+    for bad in ("", "host:99999", 'a"b', "h:p"):
+        with pytest.raises(ScheduleParameterError) as e:
+            sched.urscript("left", sync=bad)
+        assert e.value.parameter == "sync"
 
 
 def test_parameters(plan: ldcore.Plan, sched: ldcore.Schedule) -> None:

@@ -154,6 +154,41 @@ fn one_arm_draws_everything_when_asked() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(err.trim().lines().count(), 1, "{err}");
     assert!(!bad.exists());
+    // the handshake coordinator's address goes into both scripts; a bad one is refused
+    let out = dir.path().join("sync");
+    let o = ld_cli(&[
+        "run",
+        "--scene",
+        s(&scene),
+        "-n",
+        "10",
+        "-k",
+        "2",
+        "-o",
+        s(&out),
+        "--no-gif",
+        "--sync",
+        "10.1.2.3:4567",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for side in ["left", "right"] {
+        let text = std::fs::read_to_string(out.join(format!("{side}.script"))).unwrap();
+        assert!(text.contains("LD_SYNC_HOST = \"10.1.2.3\""), "{side}");
+        assert!(text.contains("LD_SYNC_PORT = 4567"), "{side}");
+        assert!(!text.contains("sleep("), "{side}: no open-loop waits");
+    }
+    let o = ld_cli(&[
+        "run",
+        "--scene",
+        s(&scene),
+        "-o",
+        s(&bad),
+        "--sync",
+        "a b:1",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--sync"));
+    assert!(!bad.exists());
 }
 
 fn expect_bad(args: &[&str], out: &Path, needle: &str) {
