@@ -540,7 +540,12 @@ pub fn schedule(
             }
             Some((_, None)) => {}
             None => {
+                // each stall grants a retreat or lets the other arm go first; a job that stays
+                // blocked after a few of them will stay blocked
                 stalls += 1;
+                if stalls > MAX_STALLS {
+                    return Err(blocked(st.clearance_mm));
+                }
                 let (a, b) = (first, other(first));
                 let job_a = pending[a.index()].as_ref().map(|p| p.job.clone());
                 let job_b = pending[b.index()].as_ref().map(|p| p.job.clone());
@@ -568,17 +573,11 @@ pub fn schedule(
                     continue;
                 }
                 // no way out: the other arm's own job goes first after all
-                if !let_other_go && stalls <= 2 {
+                if !let_other_go {
                     let_other_go = true;
                     continue;
                 }
-                return Err(SchedError::Param {
-                    name: "clearance_mm",
-                    reason: format!(
-                        "the arms block each other: neither can make room for the other ({:.0} mm apart needed)",
-                        st.clearance_mm
-                    ),
-                });
+                return Err(blocked(st.clearance_mm));
             }
         }
     }
@@ -590,6 +589,18 @@ pub fn schedule(
         pen_changes,
         retreats: st.retreats,
     })
+}
+
+/// Consecutive stalls (no job granted) before the run is refused.
+const MAX_STALLS: usize = 6;
+
+fn blocked(clearance_mm: f64) -> SchedError {
+    SchedError::Param {
+        name: "clearance_mm",
+        reason: format!(
+            "the arms block each other: neither can make room for the other ({clearance_mm:.0} mm apart needed)"
+        ),
+    }
 }
 
 /// Makespan (s) of one arm drawing every stroke in plan order (pen changes at its own rack),
