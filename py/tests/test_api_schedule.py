@@ -386,3 +386,30 @@ def test_unsafe_run(plan: ldcore.Plan) -> None:
     d: dict[str, Any] = err.details
     assert d["distance_mm"] < d["required_mm"] and d["rounds"] == 1 and d["violations"] > 0
     assert len(d["point_m"]) == 3 and d["time_s"] >= 0
+
+
+CELLS = Path(__file__).resolve().parents[2] / "crates" / "ld-sched" / "cells"
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_every_cell_schedules_varied_plans(seed: int) -> None:
+    """Plans of different sizes, colour counts and orders schedule and verify on every cell the
+    project ships (a 40-stroke plan once got the arms stuck making room for each other)."""
+    from skimage import data
+
+    step = (4, 8)[seed % 2]
+    img = data.astronaut()[::step, ::step].copy()
+    a = arrays(*img.shape[:2])
+    scene = ldcore.Scene.from_arrays(
+        img, a["depth"], a["panoptic"], a["segment_id"], a["segment_isthing"]
+    )
+    n = (40, 120, 250)[seed % 3]
+    plan = ldcore.plan(scene, n=n, k=(2, 3, 4)[seed % 3], seed=seed, group_colors=seed % 2 == 1)
+    for cell in (
+        ldcore.Cell.default(),
+        ldcore.Cell.from_file(CELLS / "wide.toml"),
+        ldcore.Cell.from_file(CELLS / "parallel.toml"),
+    ):
+        s = ldcore.schedule(plan, cell, single_arm=False).summary
+        assert s["strokes"]["left"] + s["strokes"]["right"] == n
+        assert s["min_separation"]["distance_mm"] >= s["arm_margin_mm"]

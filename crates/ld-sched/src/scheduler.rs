@@ -552,6 +552,7 @@ pub fn schedule(
                 // b makes room for a's job (b's own next job, planned from where it stands
                 // now, is planned again afterwards) — or else a makes room for b's
                 let mut moved = false;
+                let mut made_room_for_b = false;
                 for (side, job) in [(b, &job_a), (a, &job_b)] {
                     let Some(job) = job else { continue };
                     let i = side.index();
@@ -565,11 +566,14 @@ pub fn schedule(
                         }
                     }
                     if st.retreat_for(side, job)? {
+                        made_room_for_b = side == a;
                         moved = true;
                         break;
                     }
                 }
                 if moved {
+                    // when a made room, b's job is the one to grant next
+                    let_other_go = made_room_for_b;
                     continue;
                 }
                 // no way out: the other arm's own job goes first after all
