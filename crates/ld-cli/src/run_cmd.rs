@@ -53,8 +53,8 @@ pub struct RunArgs {
     pub no_single_arm: bool,
     /// Where the URScript programs reach the handshake coordinator (`python -m ldcore.sync`),
     /// HOST[:PORT].
-    #[arg(long, default_value = "192.168.1.100:30100")]
-    pub sync: String,
+    #[arg(long, default_value_t = SyncTarget::default())]
+    pub sync: SyncTarget,
     /// Which arms draw: `both` (each its half), `auto` (both, unless one arm alone would
     /// finish sooner: then that arm), `left` or `right` (that arm draws everything, the
     /// other stays parked at its rack).
@@ -88,8 +88,6 @@ pub fn run_run(args: &RunArgs, interactive: bool) -> anyhow::Result<()> {
     {
         return Err(BadInput(format!("--trace-hz must be > 0 (got {hz})")).into());
     }
-    let sync = SyncTarget::parse(&args.sync)
-        .ok_or_else(|| BadInput(format!("--sync: HOST[:PORT] (got {})", args.sync)))?;
     let arms = Arms::parse(&args.arms).ok_or_else(|| {
         BadInput(format!(
             "--arms: auto, both, left or right (got {})",
@@ -136,7 +134,8 @@ pub fn run_run(args: &RunArgs, interactive: bool) -> anyhow::Result<()> {
         .map_err(|e| BadInput(format!("cannot write {}: {e}", mcap_path.display())))?;
     write_run_mcap(BufWriter::new(file), &plan, &placement, &run, &trace).map_err(bad)?;
     for side in Side::BOTH {
-        let script = ld_sched::urscript::program(&placement, &run.schedule.timeline, side, &sync);
+        let script =
+            ld_sched::urscript::program(&placement, &run.schedule.timeline, side, &args.sync);
         write_bytes(
             &staging.path(&format!("{}.script", side.name())),
             script.as_bytes(),

@@ -3,14 +3,9 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::process::Command;
+mod common;
 
-fn ld_cli(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_ld-cli"))
-        .args(args)
-        .output()
-        .unwrap()
-}
+use common::ld_cli;
 
 #[test]
 fn default_cell_round_trips_and_passes() {

@@ -3,27 +3,11 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn ld_cli(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_ld-cli"))
-        .args(args)
-        .output()
-        .expect("ld-cli runs")
-}
+use std::path::Path;
 
-fn scene_file(dir: &Path, w: usize, h: usize) -> PathBuf {
-    let p = dir.join("scene.npz");
-    ld_core::synthetic::scene(w, h)
-        .write_npz(&p)
-        .expect("scene written");
-    p
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().expect("utf-8 path")
-}
+use common::{ld_cli, s, scene_file};
 
 #[test]
 fn plan_writes_every_output() {

@@ -6,32 +6,16 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn ld_cli(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_ld-cli"))
-        .args(args)
-        .output()
-        .expect("ld-cli runs")
-}
+use std::path::Path;
 
-fn scene_file(dir: &Path) -> PathBuf {
-    let p = dir.join("scene.npz");
-    ld_core::synthetic::scene(64, 64)
-        .write_npz(&p)
-        .expect("scene written");
-    p
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().expect("utf-8 path")
-}
+use common::{ld_cli, s, scene_file};
 
 #[test]
 fn run_writes_everything_and_reruns_its_plan() {
     let dir = tempfile::tempdir().unwrap();
-    let scene = scene_file(dir.path());
+    let scene = scene_file(dir.path(), 64, 64);
     let out = dir.path().join("out");
     let o = ld_cli(&[
         "run",
@@ -110,7 +94,7 @@ fn run_writes_everything_and_reruns_its_plan() {
 #[test]
 fn one_arm_draws_everything_when_asked() {
     let dir = tempfile::tempdir().unwrap();
-    let scene = scene_file(dir.path());
+    let scene = scene_file(dir.path(), 64, 64);
     let out = dir.path().join("out");
     let o = ld_cli(&[
         "run",
@@ -206,7 +190,7 @@ fn expect_bad(args: &[&str], out: &Path, needle: &str) {
 #[test]
 fn bad_input_exits_2_with_one_line_and_no_run() {
     let dir = tempfile::tempdir().unwrap();
-    let scene = scene_file(dir.path());
+    let scene = scene_file(dir.path(), 64, 64);
     // a plan to reuse
     let planned = dir.path().join("planned");
     let o = ld_cli(&[

@@ -100,19 +100,20 @@ impl<'a> ArmPlanner<'a> {
         Zone::of_pose(&self.cuts, &self.caps, t0_s, t1_s)
     }
 
-    /// Canvas x (mm) of the pen tip at `q`.
-    fn tip_x_mm(&self, q: &Joints) -> f64 {
-        let tip = self.placement.arm(self.side).world_from_tip(q);
-        (self.canvas_from_world * Point3::from(tip.translation.vector)).x * 1e3
+    /// How far (mm) the world point `p_m` is past the middle line into the other half.
+    fn past_middle_at_mm(&self, p_m: Vector3<f64>) -> f64 {
+        let x = (self.canvas_from_world * Point3::from(p_m)).x * 1e3;
+        let mid = 0.5 * self.placement.cell().canvas.width_mm;
+        match self.side {
+            Side::Left => x - mid,
+            Side::Right => mid - x,
+        }
     }
 
     /// How far (mm) the pen tip at `q` is past the middle line into the other half.
     fn past_middle_mm(&self, q: &Joints) -> f64 {
-        let mid = 0.5 * self.placement.cell().canvas.width_mm;
-        match self.side {
-            Side::Left => self.tip_x_mm(q) - mid,
-            Side::Right => mid - self.tip_x_mm(q),
-        }
+        let tip = self.placement.arm(self.side).world_from_tip(q);
+        self.past_middle_at_mm(tip.translation.vector)
     }
 
     /// Times `path` and measures its zones; the planner's state becomes the path's end.
@@ -272,16 +273,9 @@ impl<'a> ArmPlanner<'a> {
 
     /// How far (mm) the pen tip goes into the other half along `path`, at most.
     fn intrusion_mm(&self, path: &ld_kin::JointPath) -> f64 {
-        let mid = 0.5 * self.placement.cell().canvas.width_mm;
         path.samples
             .iter()
-            .map(|s| {
-                let x = (self.canvas_from_world * Point3::from(s.tip_world_m)).x * 1e3;
-                match self.side {
-                    Side::Left => x - mid,
-                    Side::Right => mid - x,
-                }
-            })
+            .map(|s| self.past_middle_at_mm(Vector3::from(s.tip_world_m)))
             .fold(f64::NEG_INFINITY, f64::max)
     }
 
@@ -310,14 +304,7 @@ impl<'a> ArmPlanner<'a> {
         escape.translation.vector += shift;
         let mut via = *target;
         via.translation.vector += shift;
-        let target_past = {
-            let x = (self.canvas_from_world * Point3::from(target.translation.vector)).x * 1e3;
-            let mid = 0.5 * p.cell().canvas.width_mm;
-            match side {
-                Side::Left => x - mid,
-                Side::Right => mid - x,
-            }
-        };
+        let target_past = self.past_middle_at_mm(target.translation.vector);
         let allowed = allowed_mm.max(target_past).max(0.0) + 1e-6;
         let line = |q: &Joints, to: &Pose| p.plan_line(side, name(), q, to, Phase::Travel).ok();
         let joint = |q: &Joints, to: &Pose| {
@@ -452,6 +439,7 @@ impl<'a> ArmPlanner<'a> {
         let start_past = self.past_middle_mm(&start_q).max(0.0);
         let tip = p.arm(side).world_from_tip(&start_q);
         let tip_c = self.canvas_from_world * Point3::from(tip.translation.vector);
+        let slot = self.holding.unwrap_or(0);
         // candidates in turn, the cheap test first: where it ends, clear of the job?
         for k in 1..=6 {
             let target = match k {
@@ -459,19 +447,15 @@ impl<'a> ArmPlanner<'a> {
                     let target_mm = [tip_c.x * 1e3 + sign * 40.0 * f64::from(k), tip_c.y * 1e3];
                     p.world_from_tip_on_canvas(side, target_mm, p.cell().pen.hover_mm)
                 }
-                _ => {
-                    let slot = self.holding.unwrap_or(0);
-                    match p.world_from_tip_at_rack(side, slot, self.rack_height_mm()) {
-                        Ok(t) => t,
-                        Err(_) => continue,
-                    }
-                }
+                _ => match p.world_from_tip_at_rack(side, slot, self.rack_height_mm()) {
+                    Ok(t) => t,
+                    Err(_) => continue,
+                },
             };
             let Ok(q_end) = p.ik_tip(side, &target, &start_q) else {
                 continue;
             };
-            let end = self.zone_at(&q_end, 0.0, 0.0);
-            if !clear_of.iter().all(|c| end.clear_of(c, need_m)) {
+            if !self.stands_clear(&q_end, clear_of, need_m) {
                 continue;
             }
             let path = if k <= 5 {
@@ -481,7 +465,6 @@ impl<'a> ArmPlanner<'a> {
                 }
             } else {
                 let what = self.ctx("retreat to the rack");
-                let slot = self.holding.unwrap_or(0);
                 match self.pen_up_move(&target, &what, start_past, slot) {
                     Ok(path) => path,
                     Err(_) => continue,
@@ -490,12 +473,9 @@ impl<'a> ArmPlanner<'a> {
             let Some(q_path_end) = path.last_q().copied() else {
                 continue;
             };
-            if q_path_end != q_end {
-                // the path ended on another equivalent state: measure that one
-                let end = self.zone_at(&q_path_end, 0.0, 0.0);
-                if !clear_of.iter().all(|c| end.clear_of(c, need_m)) {
-                    continue;
-                }
+            // the path may end on another equivalent state: measure that one
+            if q_path_end != q_end && !self.stands_clear(&q_path_end, clear_of, need_m) {
+                continue;
             }
             let mv = self.finish(Activity::Retreat, &path)?;
             if mv.zones.iter().all(|z| z.clear_of(avoid, need_m)) {
@@ -505,6 +485,12 @@ impl<'a> ArmPlanner<'a> {
         }
         self.q = start_q;
         Ok(None)
+    }
+
+    /// `true` if the body standing at `q` is at least `need_m` from every zone in `zones`.
+    fn stands_clear(&mut self, q: &Joints, zones: &[Zone], need_m: f64) -> bool {
+        let here = self.zone_at(q, 0.0, 0.0);
+        zones.iter().all(|z| here.clear_of(z, need_m))
     }
 
     /// Puts the pen back and parks.

@@ -39,6 +39,20 @@ impl Default for SyncTarget {
     }
 }
 
+impl std::fmt::Display for SyncTarget {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}:{}", self.host, self.port)
+    }
+}
+
+impl std::str::FromStr for SyncTarget {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Self::parse(s).ok_or_else(|| format!("expected HOST or HOST:PORT, got {s:?}"))
+    }
+}
+
 impl SyncTarget {
     /// Parses `HOST:PORT` (or `HOST`, port 30100).
     pub fn parse(s: &str) -> Option<Self> {
