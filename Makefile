@@ -1,6 +1,7 @@
 # layered-depth — the two quick-start commands are `make demo` and `make test`.
-# Both set up what they need: a Python virtual environment in .venv (base packages for the
-# demo; test packages, torch included, for the tests) and a release build of ld-cli.
+# Both set up what they need: a Python virtual environment in .venv (base packages and the
+# perception sidecar for the demo; test packages, torch included, and the bindings for the
+# tests) and a release build of ld-cli.
 
 PYTHON ?= python3
 VENV := .venv
@@ -23,12 +24,15 @@ all: build
 $(PY):
 	$(PYTHON) -m venv $(VENV)
 
-# Base environment: what the demo needs (no torch).
-$(VENV)/.base-installed: py/requirements-base.txt | $(PY)
+# Base environment: what the demo needs (no torch), and the perception sidecar
+# (ldcore-perception, pure Python) installed editable, so that `.venv/bin/python -m
+# ldcore.perception` works from anywhere.
+$(VENV)/.base-installed: py/requirements-base.txt py/perception/pyproject.toml | $(PY)
 	$(PIP) install -r py/requirements-base.txt
+	$(PIP) install --no-build-isolation -e py/perception
 	touch $@
 
-# Test environment: pytest, ruff, mcap and the model extra (torch, transformers) for the tests
+# Test environment: pytest, ruff, mcap and the models extra (torch, transformers) for the tests
 # that run the real model code on tiny random models.
 $(VENV)/.test-installed: py/requirements-test.txt $(VENV)/.base-installed
 	$(PIP) install -r py/requirements-test.txt
@@ -50,7 +54,7 @@ demo: venv build
 	@mkdir -p $(DEMO)
 	$(PY) py/scripts/demo_photo.py $(DEMO)/astronaut.png
 	@# The person model (250 KB, from PyPI) improves portraits; without it the classic backend runs.
-	-PYTHONPATH=py/python $(PY) -m ldcore.perception models fetch person
+	-$(PY) -m ldcore.perception models fetch person
 	$(CLI) run $(DEMO)/astronaut.png -n 2000 -k 4 $(DEMO_RUN) -o $(DEMO)
 	@echo
 	@echo "scene:     $(DEMO)/scene.npz  (photo -> segments + depth, by the perception sidecar)"

@@ -22,8 +22,8 @@ from pathlib import Path
 
 try:
     from ldcore.perception.registry import fetch_person_model, models_dirs
-except ImportError:  # run from a source checkout without PYTHONPATH
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
+except ImportError:  # run from a source checkout, the sidecar not installed
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "perception" / "src"))
     from ldcore.perception.registry import fetch_person_model, models_dirs
 
 

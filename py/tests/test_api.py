@@ -714,6 +714,18 @@ def test_package_imports_without_the_native_module():
     assert "usage" in r.stdout.lower()
 
 
+def test_perception_is_its_own_distribution_found_through_the_package_path():
+    """ldcore-perception ships only ldcore/perception/ (py/perception/src); the bindings'
+    ldcore/__init__.py extends its __path__ so that it is found beside them."""
+    import ldcore.perception
+
+    portion = PY_ROOT / "perception/src/ldcore"
+    assert not (PY_ROOT / "python/ldcore/perception").exists()
+    assert not (portion / "__init__.py").exists()
+    assert [Path(p) for p in ldcore.__path__] == [PY_ROOT / "python/ldcore", portion]
+    assert Path(ldcore.perception.__file__).parent == portion / "perception"
+
+
 def test_ldcore_does_not_import_perception_eagerly():
     r = subprocess.run(
         [

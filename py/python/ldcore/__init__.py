@@ -25,28 +25,31 @@ NumPy in, NumPy out::
 
 Errors are the classes of :mod:`ldcore.errors` (``LdError`` and its subclasses), also
 importable from here. The native module ``ldcore._ldcore`` is loaded on first use of a name
-that needs it, so ``ldcore.errors`` and the perception sidecar (``ldcore.perception``, pure
-Python) work without it.
+that needs it, so ``ldcore.errors`` and ``ldcore.sync`` work without it.
+
+The perception sidecar ``ldcore.perception`` (photo -> scene.npz) is a separate, pure-Python
+distribution (``ldcore-perception``, in py/perception) that ships only the folder
+``ldcore/perception/``; ``ldcore`` never imports it.
 """
 
 from __future__ import annotations
 
+from pkgutil import extend_path
 from typing import TYPE_CHECKING, Any
 
-from .errors import (
-    CellError,
-    InvalidParameterError,
-    KinematicsError,
-    KinematicsInputError,
-    LdError,
-    LdIOError,
-    PlanError,
-    SceneError,
-    ScheduleError,
-    ScheduleParameterError,
-    SingularError,
-    UnreachableError,
-)
+from . import errors as _errors
+from .errors import CellError as CellError
+from .errors import InvalidParameterError as InvalidParameterError
+from .errors import KinematicsError as KinematicsError
+from .errors import KinematicsInputError as KinematicsInputError
+from .errors import LdError as LdError
+from .errors import LdIOError as LdIOError
+from .errors import PlanError as PlanError
+from .errors import SceneError as SceneError
+from .errors import ScheduleError as ScheduleError
+from .errors import ScheduleParameterError as ScheduleParameterError
+from .errors import SingularError as SingularError
+from .errors import UnreachableError as UnreachableError
 
 if TYPE_CHECKING:
     from ._ldcore import COLOR_SPACES as COLOR_SPACES
@@ -67,6 +70,11 @@ if TYPE_CHECKING:
     from ._ldcore import schedule as schedule
     from ._ldcore import ssim as ssim
     from ._ldcore import ur5e as ur5e
+
+# ldcore.perception lives in its own distribution. Installed into the same site-packages it is
+# an ordinary subpackage; anywhere else on sys.path (an editable install's .pth entry, another
+# prefix, PYTHONPATH) this adds its ldcore/ folder to the package's search path.
+__path__ = extend_path(__path__, __name__)
 
 __version__ = "0.1.0"
 
@@ -92,22 +100,7 @@ _NATIVE = (
     "ur5e",
 )
 
-__all__ = [
-    *_NATIVE,
-    "CellError",
-    "InvalidParameterError",
-    "KinematicsError",
-    "KinematicsInputError",
-    "LdError",
-    "LdIOError",
-    "PlanError",
-    "SceneError",
-    "ScheduleError",
-    "ScheduleParameterError",
-    "SingularError",
-    "UnreachableError",
-    "__version__",
-]
+__all__ = [*_NATIVE, *_errors.__all__, "__version__"]
 
 
 def __getattr__(name: str) -> Any:
