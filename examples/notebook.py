@@ -26,13 +26,17 @@ OUT.mkdir(parents=True, exist_ok=True)
 # %% [markdown]
 # ## 1. Photo → scene
 #
-# Panoptic segmentation (things and stuff) and monocular depth (1 = nearest). `"classic"` are
-# the offline backends; with the `models` extra and local weights, `seg="auto"` and
-# `depth="auto"` pick Mask2Former and Depth Anything / MiDaS instead.
+# Panoptic segmentation (things and stuff) and monocular depth (1 = nearest) by the perception
+# sidecar (`ldcore.perception`, its own package). `"classic"` are the offline backends; with
+# its `models` extra and local weights, `seg="auto"` and `depth="auto"` pick Mask2Former and
+# Depth Anything / MiDaS instead. `perceive` returns a `PerceivedScene` (the arrays of a
+# scene.npz); `ldcore.Scene.from_perception` checks it against the contract and hands it to
+# the planner.
 
 # %%
 photo = data.astronaut()
-scene = ldcore.Scene.from_perception(perceive(photo, seg="classic", depth="classic"))
+perceived = perceive(photo, seg="classic", depth="classic")
+scene = ldcore.Scene.from_perception(perceived)
 scene.to_npz(OUT / "scene.npz")
 print(scene)
 names = scene.meta.get("segment_names", {})
@@ -100,9 +104,9 @@ Image.fromarray(np.hstack(list(at_250.values()))[::2, ::2])
 # %% [markdown]
 # ## 4. Plan files
 #
-# `plan.mcap` is the canonical form (contract 2: `/plan/meta` and one `/plan/stroke` per
-# stroke, JSON with JSON Schema — open it in Foxglove); `plan.json` is the same as one
-# document. Both read back into the same strokes.
+# `plan.mcap` is the canonical form (contract 2 in ARCHITECTURE.md: `/plan/meta` and one
+# `/plan/stroke` per stroke, JSON with JSON Schema — open it in Foxglove); `plan.json` is the
+# same as one document. Both read back into the same strokes.
 
 # %%
 plan.to_mcap(OUT / "plan.mcap")

@@ -86,32 +86,22 @@ def with_(arrays: dict[str, object], **changes: object) -> dict[str, object]:
 # Scene
 
 
+def scene_keys() -> tuple[str, ...]:
+    """The keys of contract 1, as the native module lists them."""
+    return tuple(_ldcore.SCENE_KEYS)
+
+
 def test_scene_from_arrays_keeps_every_array_and_the_meta(arrays, scene):
     assert (scene.width, scene.height, scene.num_segments) == (96, 72, 3)
-    for key in (
-        "image",
-        "depth",
-        "panoptic",
-        "segment_id",
-        "segment_isthing",
-        "segment_category",
-        "segment_score",
-    ):
+    array_keys = [k for k in scene_keys() if k not in ("version", "meta_json")]
+    assert set(array_keys) == set(arrays) - {"meta"}
+    for key in array_keys:
         got, want = getattr(scene, key), arrays[key]
         assert got.dtype == want.dtype and got.shape == want.shape, key
         np.testing.assert_array_equal(got, want, err_msg=key)
     assert scene.meta == arrays["meta"]
     assert repr(scene) == "Scene(96x72, 3 segments, 1 things)"
-    assert set(scene.arrays()) == {
-        "image",
-        "depth",
-        "panoptic",
-        "segment_id",
-        "segment_isthing",
-        "segment_category",
-        "segment_score",
-        "meta",
-    }
+    assert set(scene.arrays()) == {*array_keys, "meta"}
 
 
 def test_scene_arrays_are_read_only_cached_views_and_meta_is_a_fresh_dict(scene):
@@ -231,19 +221,7 @@ def test_scene_npz_round_trip_and_contract_layout(scene, tmp_path):
     p = tmp_path / "scene.npz"
     scene.to_npz(p)
     with np.load(p) as z:
-        assert sorted(z.files) == sorted(
-            [
-                "version",
-                "image",
-                "depth",
-                "panoptic",
-                "segment_id",
-                "segment_isthing",
-                "segment_category",
-                "segment_score",
-                "meta_json",
-            ]
-        )
+        assert sorted(z.files) == sorted(scene_keys())
         assert z["version"].dtype == np.int32 and z["version"].shape == ()
         assert z["panoptic"].dtype == np.int32 and z["meta_json"].dtype == np.uint8
         assert json.loads(z["meta_json"].tobytes()) == scene.meta

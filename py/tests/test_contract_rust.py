@@ -1,6 +1,7 @@
-"""Contract tests across Python and Rust: NumPy writes scene.npz, the Rust reader (the real
-`ld-cli` binary) reads it or rejects it naming the key; SSIM and MAE reported by `ld-cli plan`
-agree with scikit-image's."""
+"""Contract tests across Python and Rust: NumPy and the perception sidecar write scene.npz,
+the Rust reader (the real `ld-cli` binary) reads it or rejects it naming the key; the sidecar
+writes exactly the keys the native module lists; SSIM and MAE reported by `ld-cli plan` agree
+with scikit-image's."""
 
 from __future__ import annotations
 
@@ -11,6 +12,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from ldcore import _ldcore
+from ldcore.perception import PerceivedScene, save_scene
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -48,6 +51,20 @@ def inspect(path: Path) -> subprocess.CompletedProcess[str]:
     return subprocess.run(
         [ld_cli(), "inspect", "--scene", str(path), "--json"], capture_output=True, text=True
     )
+
+
+def test_the_sidecar_writes_exactly_the_keys_the_native_module_lists(tmp_path: Path) -> None:
+    a = arrays()
+    scene = PerceivedScene(
+        **{k: v for k, v in a.items() if k not in ("version", "meta_json")}, meta={"x": 1}
+    )
+    keys = tuple(_ldcore.SCENE_KEYS)
+    assert tuple(scene.arrays()) == keys, "in the contract's order"
+    save_scene(tmp_path / "scene.npz", scene)
+    with np.load(tmp_path / "scene.npz") as z:
+        assert sorted(z.files) == sorted(keys)
+    info = json.loads(inspect(tmp_path / "scene.npz").stdout)
+    assert info["meta"] == {"x": 1} and info["segments"] == 2
 
 
 def test_numpy_written_scene_is_read_by_rust(tmp_path: Path) -> None:

@@ -6,7 +6,7 @@ import sys
 
 import numpy as np
 import pytest
-from ldcore.perception import perceive
+from ldcore.perception import check_scene, perceive
 from ldcore.perception.classic import classic_depth, classic_segment
 from scipy.stats import spearmanr
 
@@ -82,7 +82,7 @@ def test_uniform_image_still_gives_a_valid_scene():
     img = np.full((50, 80, 3), 128, np.uint8)
     scene = perceive(img, seg="classic", depth="classic")
     assert scene.num_segments >= 1
-    scene.arrays()  # validates
+    assert check_scene(scene)  # contract 1, checked by the native module
 
 
 def test_classic_is_deterministic_within_a_process(coffee):

@@ -302,7 +302,8 @@ def test_missing_torch_exit_1_names_the_extra(tmp_path, photo, monkeypatch, caps
         main([str(photo), "-o", str(tmp_path / "s.npz"), "--depth", "midas"])
     assert exc.value.code == 1
     err = capsys.readouterr().err
-    assert "pip install 'ldcore[models]'" in err and len(err.strip().splitlines()) == 1
+    assert "pip install './py/perception[models]'" in err
+    assert "models extra" in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "s.npz").exists()
 
 

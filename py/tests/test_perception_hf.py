@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import HAVE_TORCH, M2F_LABELS
-from ldcore.perception import BackendUnavailableError, perceive, registry
+from ldcore.perception import BackendUnavailableError, check_scene, perceive, registry
 from ldcore.perception.coco import COCO_PANOPTIC_CATEGORIES, category_isthing
 from ldcore.perception.hf import inverse_depth_to_contract, panoptic_from_queries
 from scipy.stats import spearmanr
@@ -97,7 +97,8 @@ def test_depth_backends_real_code_path(tiny_models, coffee, backend, model_name)
         models_dir=tiny_models,
         depth_sigma=0.0,  # compare unsmoothed output with the model's own
     )
-    arrays = scene.arrays()  # contract 1
+    assert check_scene(scene)  # contract 1, checked by the native module
+    arrays = scene.arrays()
     d = arrays["depth"]
     assert d.shape == coffee.shape[:2] and d.dtype == np.float32
     assert np.isfinite(d).all() and d.min() >= 0 and d.max() <= 1
@@ -133,6 +134,7 @@ def test_depth_smoothing_sigma_is_applied_and_recorded(tiny_models, coffee):
 @needs_torch
 def test_mask2former_real_code_path_random_outputs(tiny_models, coffee):
     scene = perceive(coffee, seg="mask2former", depth="classic", models_dir=tiny_models)
+    assert check_scene(scene)
     arrays = scene.arrays()
     assert arrays["panoptic"].shape == coffee.shape[:2]
     allowed = {COCO_PANOPTIC_CATEGORIES[i][0] for i in M2F_LABELS}
@@ -187,7 +189,7 @@ def test_mask2former_real_code_path_hand_built_outputs(tiny_models, coffee, monk
         scene = perceive(coffee, seg="mask2former", depth="classic", models_dir=tiny_models)
     finally:
         handle.remove()
-    scene.arrays()
+    assert check_scene(scene)
     cats = scene.segment_category.tolist()
     assert sorted(cats) == sorted([1, 3, 3, 187, -1])  # sky fused once; unlabeled stuff added
     th = dict(zip(cats, scene.segment_isthing.tolist(), strict=False))
@@ -245,7 +247,9 @@ def test_missing_torch_names_the_extra(monkeypatch, coffee):
         lambda name, *a, **k: None if name in ("torch", "transformers") else real(name, *a, **k),
     )
     for kw in ({"seg": "mask2former"}, {"depth": "midas"}, {"depth": "depth-anything"}):
-        with pytest.raises(BackendUnavailableError, match=r"pip install 'ldcore\[models\]'"):
+        with pytest.raises(
+            BackendUnavailableError, match=r"pip install './py/perception\[models\]'"
+        ):
             perceive(coffee, **kw)
 
 

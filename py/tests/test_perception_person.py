@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from ldcore.perception import perceive
+from ldcore.perception import check_scene, perceive
 from ldcore.perception.coco import PERSON_CATEGORY_ID
 from ldcore.perception.person import INPUT_SIZE, person_probability
 
@@ -36,7 +36,7 @@ def test_person_backend_scene(astronaut, person_model):
     scene = perceive(
         astronaut, seg="person", depth="classic", models_dir=person_model.parent.parent
     )
-    scene.arrays()
+    assert check_scene(scene)  # contract 1, checked by the native module
     persons = scene.segment_category == PERSON_CATEGORY_ID
     assert persons.sum() >= 1
     assert (scene.segment_isthing[persons] == 1).all()

@@ -1,20 +1,31 @@
-"""Contract 1 (scene.npz): write_scene / validate_scene / read_scene."""
+"""Contract 1 (scene.npz) on the sidecar's side: PerceivedScene, write_scene / save_scene /
+read_scene. The rules are the native module's (ld-core's): with the bindings installed the
+sidecar refuses what they refuse, naming the key; installed alone it writes what construction
+makes (lossless casts only)."""
 
 from __future__ import annotations
 
 import json
 import os
+import subprocess
+import sys
+from pathlib import Path
 
+import ldcore
 import numpy as np
 import pytest
+from ldcore import _ldcore
 from ldcore.perception import (
-    SCENE_KEYS,
-    SceneContractError,
+    PerceivedScene,
+    PerceptionError,
+    SceneError,
+    check_scene,
     read_scene,
-    validate_scene,
     write_scene,
 )
 from ldcore.perception import scene as scene_mod
+
+PERCEPTION_SRC = Path(__file__).resolve().parents[1] / "perception" / "src"
 
 
 def _arrays(h: int = 6, w: int = 8) -> dict:
@@ -33,27 +44,22 @@ def _arrays(h: int = 6, w: int = 8) -> dict:
     )
 
 
-def test_write_read_roundtrip_has_exactly_the_contract_keys(tmp_path):
+def test_written_scene_has_the_native_key_list_and_reads_back_in_rust(tmp_path):
     out = write_scene(tmp_path / "scene.npz", **_arrays())
     with np.load(out, allow_pickle=False) as npz:
-        assert sorted(npz.files) == sorted(SCENE_KEYS)
-        assert (
-            npz["version"].dtype == np.int32
-            and npz["version"].shape == ()
-            and int(npz["version"]) == 1
-        )
-        assert npz["image"].dtype == np.uint8 and npz["image"].shape == (6, 8, 3)
-        assert npz["depth"].dtype == np.float32 and npz["depth"].shape == (6, 8)
-        assert npz["panoptic"].dtype == np.int32
-        assert npz["segment_id"].dtype == np.int32
-        assert npz["segment_isthing"].dtype == np.uint8
-        assert npz["segment_category"].dtype == np.int32
-        assert npz["segment_score"].dtype == np.float32
-        assert npz["meta_json"].dtype == np.uint8 and npz["meta_json"].ndim == 1
+        assert sorted(npz.files) == sorted(_ldcore.SCENE_KEYS)
+        assert int(npz["version"]) == _ldcore.SCENE_VERSION == scene_mod.SCENE_VERSION
         meta = json.loads(npz["meta_json"].tobytes().decode("utf-8"))
     assert meta == {"backend": "test", "sigma": 1.5}
+    native = ldcore.Scene.from_npz(out)  # the Rust reader: exact dtypes and shapes
+    a = _arrays()
+    for key in ("image", "depth", "panoptic", "segment_id", "segment_isthing", "segment_score"):
+        np.testing.assert_array_equal(getattr(native, key), a[key], err_msg=key)
     scene = read_scene(out)
-    assert scene.num_segments == 2 and scene.meta["sigma"] == 1.5
+    assert isinstance(scene, PerceivedScene)
+    assert scene.num_segments == 2 and scene.meta == native.meta == meta
+    np.testing.assert_array_equal(scene.panoptic, a["panoptic"])
+    assert check_scene(scene) is True
 
 
 def test_write_scene_applies_only_lossless_casts(tmp_path):
@@ -66,9 +72,14 @@ def test_write_scene_applies_only_lossless_casts(tmp_path):
     scene = read_scene(write_scene(tmp_path / "s.npz", **a))
     assert scene.segment_category.tolist() == [-1, -1]
     assert scene.segment_score.tolist() == [1.0, 1.0]
+    assert scene.segment_id.dtype == np.int32 and scene.depth.dtype == np.float32
     a["segment_id"] = np.array([1, 2**40], np.int64)
-    with pytest.raises(SceneContractError, match="segment_id"):
+    with pytest.raises(SceneError, match="'segment_id'") as info:
         write_scene(tmp_path / "t.npz", **a)
+    assert info.value.key == "segment_id"
+    with pytest.raises(SceneError) as info:
+        PerceivedScene(**{**_arrays(), "panoptic": np.zeros((6, 8), np.float32)})
+    assert info.value.key == "panoptic"
 
 
 @pytest.mark.parametrize(
@@ -85,37 +96,47 @@ def test_write_scene_applies_only_lossless_casts(tmp_path):
         (lambda a: a.update(segment_category=np.array([-3, 1], np.int32)), "segment_category"),
         (lambda a: a.update(image=np.zeros((6, 8), np.uint8)), "image"),
         (lambda a: a.update(image=np.zeros((6, 8, 3), np.float32)), "image"),
+        (lambda a: a.update(meta={"f": float("nan")}), "meta_json"),
     ],
 )
 def test_contract_violations_name_the_key_and_write_nothing(tmp_path, change, key):
     a = _arrays()
     change(a)
     out = tmp_path / "scene.npz"
-    with pytest.raises(SceneContractError, match=f"^{key}"):
+    with pytest.raises(SceneError) as info:
         write_scene(out, **a)
+    assert info.value.key == key, str(info.value)
+    assert f"'{key}'" in str(info.value)
     assert os.listdir(tmp_path) == []
 
 
-def test_validate_rejects_missing_extra_and_wrong_dtype_keys(tmp_path):
-    good = scene_mod._coerce(**{**_arrays(), "meta": {}})
-    validate_scene(good)
-    for key in SCENE_KEYS:
-        bad = dict(good)
-        del bad[key]
-        with pytest.raises(SceneContractError, match=f"^{key}: missing key"):
-            validate_scene(bad)
-    with pytest.raises(SceneContractError, match="^extra: unexpected key"):
-        validate_scene({**good, "extra": np.zeros(1)})
-    with pytest.raises(SceneContractError, match="^version: dtype"):
-        validate_scene({**good, "version": np.array(1, np.int64)})
-    with pytest.raises(SceneContractError, match="^meta_json: not UTF-8 JSON"):
-        validate_scene({**good, "meta_json": np.frombuffer(b"{nope", np.uint8)})
-    with pytest.raises(SceneContractError, match="^depth: must be C-order"):
-        validate_scene({**good, "depth": np.asfortranarray(good["depth"])})
-    # validate a file on disk too
-    np.savez(tmp_path / "bad.npz", **{k: v for k, v in good.items() if k != "depth"})
-    with pytest.raises(SceneContractError, match="^depth: missing key"):
-        validate_scene(tmp_path / "bad.npz")
+def test_scene_error_is_the_bindings_scene_error_too(tmp_path):
+    assert issubclass(SceneError, ldcore.SceneError) and issubclass(SceneError, ldcore.LdError)
+    assert issubclass(SceneError, PerceptionError) and issubclass(SceneError, ValueError)
+    e = SceneError("scene.npz: key 'depth' bad", key="depth", path="s.npz")
+    assert (e.key, e.path, e.exit_code, e.kind) == ("depth", "s.npz", 3, "contract")
+    try:
+        write_scene(tmp_path / "s.npz", **{**_arrays(), "depth": np.zeros((2, 2), np.float32)})
+    except ldcore.SceneError as caught:  # one except clause for either side
+        assert caught.key == "depth" and isinstance(caught.__cause__, ldcore.SceneError)
+    else:
+        raise AssertionError("not refused")
+
+
+def test_read_scene_errors_name_the_key_or_the_file(tmp_path):
+    good = PerceivedScene(**_arrays()).arrays()
+    np.savez(tmp_path / "no_depth.npz", **{k: v for k, v in good.items() if k != "depth"})
+    with pytest.raises(SceneError, match="missing key 'depth'") as info:
+        read_scene(tmp_path / "no_depth.npz")
+    assert info.value.key == "depth"
+    np.savez(tmp_path / "int64.npz", **{**good, "panoptic": good["panoptic"].astype(np.int64)})
+    with pytest.raises(SceneError) as info:
+        read_scene(tmp_path / "int64.npz")  # lossless, but not what the contract stores
+    assert info.value.key == "panoptic"
+    (tmp_path / "text.npz").write_text("not a zip")
+    with pytest.raises(SceneError) as info:
+        read_scene(tmp_path / "text.npz")
+    assert info.value.key is None and info.value.path == str(tmp_path / "text.npz")
 
 
 def test_failed_write_leaves_no_partial_file_and_keeps_the_old_scene(tmp_path, monkeypatch):
@@ -131,3 +152,49 @@ def test_failed_write_leaves_no_partial_file_and_keeps_the_old_scene(tmp_path, m
         write_scene(out, **_arrays())
     assert sorted(os.listdir(tmp_path)) == ["scene.npz"]  # no temp file left
     assert out.read_bytes() == before
+
+
+def run_alone(code: str, tmp_path: Path) -> subprocess.CompletedProcess[str]:
+    """``code`` in a Python that sees the perception package but not the ``ldcore`` bindings:
+    no site-packages processing (so no editable-install .pth files), the perception sources
+    and the venv's third-party packages on the path, as in a venv where only
+    ``pip install ./py/perception`` ran."""
+    site = [p for p in sys.path if p.endswith("site-packages")]
+    path = os.pathsep.join([str(PERCEPTION_SRC), *site])
+    return subprocess.run(
+        [sys.executable, "-S", "-c", code],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        env={"PYTHONPATH": path, "PATH": "/usr/bin:/bin", "HOME": str(tmp_path)},
+    )
+
+
+def test_perception_alone_writes_what_construction_makes(tmp_path):
+    a = _arrays()
+    np.savez(tmp_path / "in.npz", **{k: v for k, v in a.items() if k != "meta"})
+    code = (
+        "import numpy as np, ldcore, ldcore.perception as p\n"
+        "assert ldcore.__file__ is None, 'ldcore is a namespace package here'\n"
+        "assert not hasattr(ldcore, 'errors')\n"
+        "assert all(c.__module__ != 'ldcore.errors' for c in p.SceneError.__mro__)\n"
+        "assert issubclass(p.SceneError, ValueError)\n"
+        "assert issubclass(p.SceneError, p.PerceptionError)\n"
+        "z = dict(np.load('in.npz'))\n"
+        "p.write_scene('out.npz', meta={'m': 1}, **z)\n"
+        "s = p.read_scene('out.npz')\n"
+        "assert s.meta == {'m': 1} and s.num_segments == 2 and p.check_scene(s) is False\n"
+        "try:\n"
+        "    p.write_scene('bad.npz', **{**z, 'segment_id': np.array([1, 2**40])})\n"
+        "except p.SceneError as e:\n"
+        "    assert e.key == 'segment_id', e\n"
+        "else:\n"
+        "    raise SystemExit('a lossy cast was accepted')\n"
+        "import runpy, sys; sys.argv = ['ldcore.perception', '--help']\n"
+        "runpy.run_module('ldcore.perception', run_name='__main__')\n"
+    )
+    r = run_alone(code, tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "usage" in r.stdout.lower()
+    assert sorted(os.listdir(tmp_path)) == ["in.npz", "out.npz"]
+    assert ldcore.Scene.from_npz(tmp_path / "out.npz").meta == {"m": 1}

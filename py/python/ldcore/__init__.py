@@ -55,6 +55,7 @@ if TYPE_CHECKING:
     from ._ldcore import COLOR_SPACES as COLOR_SPACES
     from ._ldcore import ORDERS as ORDERS
     from ._ldcore import PLAN_VERSION as PLAN_VERSION
+    from ._ldcore import SCENE_KEYS as SCENE_KEYS
     from ._ldcore import SCENE_VERSION as SCENE_VERSION
     from ._ldcore import ArmTimeline as ArmTimeline
     from ._ldcore import Cell as Cell
@@ -83,6 +84,7 @@ _NATIVE = (
     "COLOR_SPACES",
     "ORDERS",
     "PLAN_VERSION",
+    "SCENE_KEYS",
     "SCENE_VERSION",
     "ArmTimeline",
     "Cell",

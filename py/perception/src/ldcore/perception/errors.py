@@ -34,11 +34,42 @@ class BackendUnavailableError(PerceptionError, RuntimeError):
     kind = "missing_backend"
 
 
-class SceneContractError(PerceptionError, ValueError):
-    """Arrays that break contract 1 (scene.npz, version 1); the message names the key."""
+def _bindings_scene_error() -> tuple[type[Exception], ...]:
+    """``ldcore.errors.SceneError`` when the ``ldcore`` bindings are installed, else nothing.
+
+    ``ldcore.errors`` is pure Python and never loads the native module, so it imports
+    whenever the bindings' distribution is installed, built or not. Installed alone, this
+    package has no ``ldcore/__init__.py`` (``ldcore`` is then a namespace package holding only
+    ``perception``) and the import fails.
+    """
+    try:
+        from ldcore.errors import SceneError as bindings_scene_error
+    except ImportError:
+        return ()
+    return (bindings_scene_error,)
+
+
+class SceneError(PerceptionError, *_bindings_scene_error(), ValueError):  # type: ignore[misc]
+    """A scene that breaks contract 1 (``scene.npz``; see ARCHITECTURE.md): the message names
+    the key, and so does ``key`` (``None`` when a file as a whole cannot be read); ``path`` is
+    the file, when there is one.
+
+    With the ``ldcore`` bindings installed this is also an ``ldcore.SceneError`` (so an
+    ``ldcore.LdError``): one ``except ldcore.SceneError`` catches a broken scene whether the
+    native module or the sidecar found it. Alone, it is a ``PerceptionError`` and a
+    ``ValueError`` with the same fields.
+    """
 
     exit_code = 3
     kind = "contract"
 
+    def __init__(self, message: str, *, key: str | None = None, path: str | None = None) -> None:
+        super().__init__(message)
+        self.key = key
+        self.path = path
 
-MODELS_EXTRA_HINT = "pip install 'ldcore[models]' (torch + transformers)"
+
+MODELS_EXTRA_HINT = (
+    "install the models extra of ldcore-perception (torch + transformers): "
+    "pip install './py/perception[models]' in the project checkout"
+)

@@ -1,4 +1,4 @@
-"""Photo -> :class:`Scene`: backend choice (``auto``), running, smoothing, metadata."""
+"""Photo -> :class:`PerceivedScene`: backend choice (``auto``), running, smoothing, metadata."""
 
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ from .coco import category_name
 from .errors import BackendUnavailableError, BadInputError
 from .loading import DEFAULT_MAX_SIDE, LoadedImage, load_image, prepare_array
 from .results import DepthMap, Segmentation
-from .scene import SCENE_VERSION, Scene, save_scene
+from .scene import SCENE_VERSION, PerceivedScene, save_scene
 
 SEG_BACKENDS = ("auto", "classic", "person", "mask2former", "detectron2")
 DEPTH_BACKENDS = ("auto", "classic", "midas", "depth-anything")
@@ -270,8 +270,8 @@ def perceive(
     depth_sigma: float | None = None,
     max_side: int = DEFAULT_MAX_SIDE,
     progress: Callable[[str], None] | None = None,
-) -> Scene:
-    """Segment and estimate depth for one photo; returns a validated contract-1 :class:`Scene`.
+) -> PerceivedScene:
+    """Segment and estimate depth for one photo; returns its :class:`PerceivedScene`.
 
     ``image`` is a path, an RGB array (H,W), (H,W,3) or (H,W,4), or a :class:`LoadedImage`.
     ``depth_sigma`` is the Gaussian smoothing of the depth in pixels (default: 0.5 % of the
@@ -380,7 +380,7 @@ def perceive(
         "timings_s": {k: round(v, 4) for k, v in timings.items()},
         "versions": library_versions(),
     }
-    return Scene(
+    return PerceivedScene(
         image=np.ascontiguousarray(rgb),
         depth=depth_arr,
         panoptic=np.ascontiguousarray(segmentation.panoptic.astype(np.int32)),
@@ -392,7 +392,7 @@ def perceive(
     )
 
 
-def summary(scene: Scene, output: str | os.PathLike[str] | None = None) -> dict[str, Any]:
+def summary(scene: PerceivedScene, output: str | os.PathLike[str] | None = None) -> dict[str, Any]:
     """The one-line JSON summary the command line prints with ``--json``."""
     m = scene.meta
     return {

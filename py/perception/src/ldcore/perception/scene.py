@@ -1,20 +1,14 @@
-"""Contract 1 (scene.npz, version 1): build, validate, write atomically, read.
+"""Contract 1 (``scene.npz``, see ARCHITECTURE.md): the scene the sidecar perceives, written
+atomically and read back.
 
-One NumPy .npz archive, all arrays C-order, H x W the image size:
-
-==================  ==============  ==================================================
-key                 dtype, shape    meaning
-==================  ==============  ==================================================
-version             int32, ()       1
-image               uint8 (H,W,3)   the input photo, RGB
-depth               float32 (H,W)   smoothed relative depth in [0,1]; 1 = nearest
-panoptic            int32 (H,W)     segment id of each pixel (every id is listed)
-segment_id          int32 (S,)      unique ids > 0
-segment_isthing     uint8 (S,)      1 = thing, 0 = stuff
-segment_category    int32 (S,)      COCO-panoptic category id, -1 if none
-segment_score       float32 (S,)    confidence in [0,1]
-meta_json           uint8 (B,)      UTF-8 JSON object
-==================  ==============  ==================================================
+The rules of the contract live in one place, the Rust crate ld-core, and the ``ldcore``
+bindings expose them. Where the bindings are installed, every scene this module writes or
+reads goes through them first (``ldcore._ldcore.Scene.from_arrays`` before a write,
+``Scene.from_npz`` on a read), so the sidecar refuses exactly what ``ld-cli`` refuses and its
+:class:`~ldcore.perception.errors.SceneError` names the same key. Installed alone (no Rust
+built), a scene is what constructing a :class:`PerceivedScene` makes it: every array cast to
+its key's dtype, only where no value changes. The backends build consistent scenes, and
+``ld-cli`` checks every rule again when it reads the file.
 """
 
 from __future__ import annotations
@@ -22,54 +16,51 @@ from __future__ import annotations
 import json
 import os
 import tempfile
-from collections.abc import Mapping
-from dataclasses import dataclass, field
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
+from dataclasses import dataclass, field, fields
 from pathlib import Path
+from types import ModuleType
 from typing import Any
 
 import numpy as np
 
-from .errors import BadInputError, SceneContractError
+from .errors import BadInputError, SceneError
 
 SCENE_VERSION = 1
+"""The version of contract 1 this module writes."""
 
-SCENE_KEYS: tuple[str, ...] = (
-    "version",
-    "image",
-    "depth",
-    "panoptic",
-    "segment_id",
-    "segment_isthing",
-    "segment_category",
-    "segment_score",
-    "meta_json",
-)
 
-_DTYPES: dict[str, np.dtype] = {
-    "version": np.dtype(np.int32),
-    "image": np.dtype(np.uint8),
-    "depth": np.dtype(np.float32),
-    "panoptic": np.dtype(np.int32),
-    "segment_id": np.dtype(np.int32),
-    "segment_isthing": np.dtype(np.uint8),
-    "segment_category": np.dtype(np.int32),
-    "segment_score": np.dtype(np.float32),
-    "meta_json": np.dtype(np.uint8),
-}
+def _array(dtype: type[np.generic]) -> Any:
+    """A dataclass field holding the archive key of the same name, stored as ``dtype``."""
+    return field(metadata={"dtype": np.dtype(dtype)})
 
 
 @dataclass
-class Scene:
-    """The arrays of one scene.npz plus its decoded ``meta`` dictionary."""
+class PerceivedScene:
+    """What the sidecar perceived in one photo: the arrays of a ``scene.npz`` by key, and the
+    decoded ``meta`` dictionary (written as ``meta_json``).
 
-    image: np.ndarray
-    depth: np.ndarray
-    panoptic: np.ndarray
-    segment_id: np.ndarray
-    segment_isthing: np.ndarray
-    segment_category: np.ndarray
-    segment_score: np.ndarray
+    Construction casts each array to its key's dtype when no value changes (int64 ids ->
+    int32, bool -> uint8, float64 -> float32) and raises :class:`SceneError` naming the key
+    otherwise. For the native, fully checked scene: ``ldcore.Scene.from_perception(scene)``.
+    """
+
+    image: np.ndarray = _array(np.uint8)
+    depth: np.ndarray = _array(np.float32)
+    panoptic: np.ndarray = _array(np.int32)
+    segment_id: np.ndarray = _array(np.int32)
+    segment_isthing: np.ndarray = _array(np.uint8)
+    segment_category: np.ndarray = _array(np.int32)
+    segment_score: np.ndarray = _array(np.float32)
     meta: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            if "dtype" in f.metadata:
+                setattr(
+                    self, f.name, _cast_exact(f.name, getattr(self, f.name), f.metadata["dtype"])
+                )
 
     @property
     def height(self) -> int:
@@ -84,18 +75,12 @@ class Scene:
         return int(self.segment_id.shape[0])
 
     def arrays(self) -> dict[str, np.ndarray]:
-        """The archive's arrays exactly as contract 1 wants them (validated)."""
-        arrays = _coerce(
-            image=self.image,
-            depth=self.depth,
-            panoptic=self.panoptic,
-            segment_id=self.segment_id,
-            segment_isthing=self.segment_isthing,
-            segment_category=self.segment_category,
-            segment_score=self.segment_score,
-            meta=self.meta,
+        """The archive's arrays by key: ``version``, the fields, and ``meta_json``."""
+        arrays = {"version": np.array(SCENE_VERSION, dtype=np.int32)}
+        arrays.update(
+            (f.name, getattr(self, f.name)) for f in fields(self) if "dtype" in f.metadata
         )
-        validate_scene(arrays)
+        arrays["meta_json"] = encode_meta(self.meta)
         return arrays
 
 
@@ -113,154 +98,91 @@ def _json_default(obj: Any) -> Any:
 
 def encode_meta(meta: Mapping[str, Any]) -> np.ndarray:
     """``meta`` as the uint8 (B,) array of its UTF-8 JSON text."""
-    text = json.dumps(dict(meta), default=_json_default, ensure_ascii=False, allow_nan=False)
+    try:
+        text = json.dumps(dict(meta), default=_json_default, ensure_ascii=False, allow_nan=False)
+    except (TypeError, ValueError) as exc:
+        raise SceneError(
+            f"scene.npz: key 'meta_json' must be JSON-serialisable ({exc})", key="meta_json"
+        ) from exc
     return np.frombuffer(text.encode("utf-8"), dtype=np.uint8).copy()
 
 
 def decode_meta(meta_json: np.ndarray) -> dict[str, Any]:
+    """The JSON object of a ``meta_json`` array."""
     try:
-        text = np.asarray(meta_json, dtype=np.uint8).tobytes().decode("utf-8")
-        meta = json.loads(text)
+        meta = json.loads(np.asarray(meta_json, dtype=np.uint8).tobytes().decode("utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise SceneContractError(f"meta_json: not UTF-8 JSON ({exc})") from exc
+        raise SceneError(
+            f"scene.npz: key 'meta_json' must be UTF-8 JSON ({exc})", key="meta_json"
+        ) from exc
     if not isinstance(meta, dict):
-        raise SceneContractError("meta_json: must hold a JSON object")
+        raise SceneError("scene.npz: key 'meta_json' must be a JSON object", key="meta_json")
     return meta
 
 
 def _cast_exact(key: str, value: Any, dtype: np.dtype) -> np.ndarray:
-    """Cast to ``dtype`` only when no value changes (e.g. int64 ids -> int32)."""
+    """``value`` as a C-order array of ``dtype``, cast only when no value changes."""
     arr = np.asarray(value)
     if arr.dtype == dtype:
         return np.ascontiguousarray(arr)
-    if arr.dtype == np.bool_ and dtype.kind in "ui":
-        return np.ascontiguousarray(arr.astype(dtype))
-    if dtype.kind == "f":
-        if arr.dtype.kind not in "fiub":
-            raise SceneContractError(f"{key}: dtype {arr.dtype} is not numeric")
-        return np.ascontiguousarray(arr.astype(dtype))
-    if arr.dtype.kind not in "iub":
-        raise SceneContractError(f"{key}: dtype must be {dtype}, got {arr.dtype}")
+    if arr.dtype.kind not in "biuf" or (dtype.kind != "f" and arr.dtype.kind == "f"):
+        raise SceneError(
+            f"scene.npz: key '{key}' must have dtype {dtype}, got {arr.dtype}", key=key
+        )
     cast = arr.astype(dtype)
-    if not np.array_equal(cast.astype(np.int64), arr.astype(np.int64)):
-        raise SceneContractError(f"{key}: values do not fit in {dtype}")
+    if dtype.kind != "f" and not np.array_equal(cast, arr):
+        raise SceneError(
+            f"scene.npz: key '{key}' must have dtype {dtype}; its {arr.dtype} values do not "
+            "all fit",
+            key=key,
+        )
     return np.ascontiguousarray(cast)
 
 
-def _coerce(
-    *,
-    image: Any,
-    depth: Any,
-    panoptic: Any,
-    segment_id: Any,
-    segment_isthing: Any,
-    segment_category: Any,
-    segment_score: Any,
-    meta: Mapping[str, Any] | None,
-) -> dict[str, np.ndarray]:
-    return {
-        "version": np.array(SCENE_VERSION, dtype=np.int32),
-        "image": _cast_exact("image", image, _DTYPES["image"]),
-        "depth": _cast_exact("depth", depth, _DTYPES["depth"]),
-        "panoptic": _cast_exact("panoptic", panoptic, _DTYPES["panoptic"]),
-        "segment_id": _cast_exact("segment_id", segment_id, _DTYPES["segment_id"]),
-        "segment_isthing": _cast_exact(
-            "segment_isthing", segment_isthing, _DTYPES["segment_isthing"]
-        ),
-        "segment_category": _cast_exact(
-            "segment_category", segment_category, _DTYPES["segment_category"]
-        ),
-        "segment_score": _cast_exact("segment_score", segment_score, _DTYPES["segment_score"]),
-        "meta_json": encode_meta(meta or {}),
-    }
+def _bindings() -> ModuleType | None:
+    """The native module ``ldcore._ldcore``, or ``None`` where it is not installed or built."""
+    try:
+        from ldcore import _ldcore
+    except ImportError:
+        return None
+    return _ldcore
 
 
-def validate_scene(scene: Mapping[str, Any] | Scene | str | os.PathLike[str]) -> dict[str, Any]:
-    """Check arrays (a mapping, a :class:`Scene` or a path to an .npz) against contract 1.
+@contextmanager
+def _as_perception_error() -> Iterator[None]:
+    """The bindings' ``ldcore.SceneError`` as this package's :class:`SceneError` (which, with
+    the bindings installed, is also an ``ldcore.SceneError``), for the exit codes."""
+    from ldcore.errors import SceneError as BindingsSceneError
 
-    Raises :class:`SceneContractError` naming the offending key; returns the decoded meta.
+    try:
+        yield
+    except SceneError:
+        raise
+    except BindingsSceneError as exc:
+        raise SceneError(str(exc), key=exc.key, path=exc.path) from exc
+
+
+def check_scene(scene: PerceivedScene) -> bool:
+    """Check ``scene`` against every rule of contract 1 through the native module.
+
+    Raises :class:`SceneError` naming the key; returns ``False`` (nothing checked beyond
+    construction) where the ``ldcore`` bindings are not installed.
     """
-    if isinstance(scene, Scene):
-        scene.arrays()
-        return scene.meta
-    if isinstance(scene, (str, os.PathLike)):
-        try:
-            with np.load(scene, allow_pickle=False) as npz:
-                arrays = {k: npz[k] for k in npz.files}
-        except (OSError, ValueError) as exc:
-            raise SceneContractError(f"cannot read {os.fspath(scene)} as .npz: {exc}") from exc
-        return validate_scene(arrays)
-
-    keys = set(scene.keys())
-    for key in SCENE_KEYS:
-        if key not in keys:
-            raise SceneContractError(f"{key}: missing key")
-    extra = sorted(keys - set(SCENE_KEYS))
-    if extra:
-        raise SceneContractError(f"{extra[0]}: unexpected key (contract 1 has exactly 9 keys)")
-
-    arr: dict[str, np.ndarray] = {}
-    for key in SCENE_KEYS:
-        a = scene[key]
-        if not isinstance(a, np.ndarray):
-            raise SceneContractError(f"{key}: must be a numpy array, got {type(a).__name__}")
-        if a.dtype != _DTYPES[key]:
-            raise SceneContractError(f"{key}: dtype must be {_DTYPES[key]}, got {a.dtype}")
-        if not a.flags.c_contiguous:
-            raise SceneContractError(f"{key}: must be C-order")
-        arr[key] = a
-
-    if arr["version"].shape != ():
-        raise SceneContractError(f"version: shape must be (), got {arr['version'].shape}")
-    if int(arr["version"]) != SCENE_VERSION:
-        raise SceneContractError(f"version: must be {SCENE_VERSION}, got {int(arr['version'])}")
-
-    image = arr["image"]
-    if image.ndim != 3 or image.shape[2] != 3:
-        raise SceneContractError(f"image: shape must be (H,W,3), got {image.shape}")
-    h, w = image.shape[:2]
-    if h == 0 or w == 0:
-        raise SceneContractError(f"image: zero-size image {image.shape}")
-    for key in ("depth", "panoptic"):
-        if arr[key].shape != (h, w):
-            raise SceneContractError(f"{key}: shape must be {(h, w)}, got {arr[key].shape}")
-    depth = arr["depth"]
-    if not np.isfinite(depth).all():
-        raise SceneContractError("depth: must be finite everywhere")
-    if float(depth.min()) < 0.0 or float(depth.max()) > 1.0:
-        raise SceneContractError(
-            f"depth: must lie in [0,1], got [{float(depth.min())}, {float(depth.max())}]"
+    native = _bindings()
+    if native is None:
+        return False
+    with _as_perception_error():
+        native.Scene.from_arrays(
+            scene.image,
+            scene.depth,
+            scene.panoptic,
+            scene.segment_id,
+            scene.segment_isthing,
+            scene.segment_category,
+            scene.segment_score,
+            scene.meta,
         )
-
-    ids = arr["segment_id"]
-    if ids.ndim != 1 or ids.shape[0] == 0:
-        raise SceneContractError(f"segment_id: shape must be (S,) with S >= 1, got {ids.shape}")
-    s = ids.shape[0]
-    for key in ("segment_isthing", "segment_category", "segment_score"):
-        if arr[key].shape != (s,):
-            raise SceneContractError(f"{key}: shape must be ({s},), got {arr[key].shape}")
-    if (ids <= 0).any():
-        raise SceneContractError("segment_id: ids must be > 0")
-    if np.unique(ids).shape[0] != s:
-        raise SceneContractError("segment_id: ids must be unique")
-    if not np.isin(arr["segment_isthing"], (0, 1)).all():
-        raise SceneContractError("segment_isthing: values must be 0 or 1")
-    if (arr["segment_category"] < -1).any():
-        raise SceneContractError("segment_category: values must be a category id or -1")
-    score = arr["segment_score"]
-    if not np.isfinite(score).all() or (score < 0).any() or (score > 1).any():
-        raise SceneContractError("segment_score: values must lie in [0,1]")
-
-    used = np.unique(arr["panoptic"])
-    unlisted = used[~np.isin(used, ids)]
-    if unlisted.size:
-        raise SceneContractError(
-            f"panoptic: ids {unlisted[:5].tolist()} are not listed in segment_id"
-        )
-
-    if arr["meta_json"].ndim != 1:
-        raise SceneContractError(f"meta_json: shape must be (B,), got {arr['meta_json'].shape}")
-    return decode_meta(arr["meta_json"])
+    return True
 
 
 def _write_atomic(path: Path, arrays: Mapping[str, np.ndarray]) -> None:
@@ -291,6 +213,17 @@ def _write_atomic(path: Path, arrays: Mapping[str, np.ndarray]) -> None:
         raise
 
 
+def save_scene(path: str | os.PathLike[str], scene: PerceivedScene) -> Path:
+    """Write ``scene`` as a scene.npz, atomically (temp file + rename), after
+    :func:`check_scene`: a scene that breaks the contract raises :class:`SceneError` and
+    nothing is written."""
+    check_scene(scene)
+    arrays = scene.arrays()
+    out = Path(path)
+    _write_atomic(out, arrays)
+    return out
+
+
 def write_scene(
     path: str | os.PathLike[str],
     *,
@@ -303,56 +236,44 @@ def write_scene(
     segment_score: Any | None = None,
     meta: Mapping[str, Any] | None = None,
 ) -> Path:
-    """Write a scene.npz that satisfies contract 1, atomically (temp file + rename).
+    """Write a scene.npz from arrays (e.g. hand-made masks and depth), as :func:`save_scene`.
 
-    Lossless casts are applied (int64 ids -> int32, bool -> uint8, float64 -> float32);
-    anything else that breaks the contract raises :class:`SceneContractError` and nothing is
-    written. ``segment_category`` defaults to -1 and ``segment_score`` to 1.0 for every segment.
+    ``segment_category`` defaults to -1 and ``segment_score`` to 1.0 for every segment.
     """
     ids = np.asarray(segment_id)
-    if segment_category is None:
-        segment_category = np.full(ids.shape, -1, dtype=np.int32)
-    if segment_score is None:
-        segment_score = np.ones(ids.shape, dtype=np.float32)
-    arrays = _coerce(
+    scene = PerceivedScene(
         image=image,
         depth=depth,
         panoptic=panoptic,
-        segment_id=segment_id,
+        segment_id=ids,
         segment_isthing=segment_isthing,
-        segment_category=segment_category,
-        segment_score=segment_score,
-        meta=meta,
+        segment_category=np.full(ids.shape, -1) if segment_category is None else segment_category,
+        segment_score=np.ones(ids.shape) if segment_score is None else segment_score,
+        meta=dict(meta or {}),
     )
-    validate_scene(arrays)
-    out = Path(path)
-    _write_atomic(out, arrays)
-    return out
+    return save_scene(path, scene)
 
 
-def save_scene(path: str | os.PathLike[str], scene: Scene) -> Path:
-    """Write a :class:`Scene` (see :func:`write_scene`)."""
-    arrays = scene.arrays()
-    out = Path(path)
-    _write_atomic(out, arrays)
-    return out
-
-
-def read_scene(path: str | os.PathLike[str]) -> Scene:
-    """Load and validate a scene.npz."""
+def read_scene(path: str | os.PathLike[str]) -> PerceivedScene:
+    """Load a scene.npz, checked by the native module's reader (``ldcore.Scene.from_npz``,
+    the one ``ld-cli`` uses) where the bindings are installed."""
+    native = _bindings()
+    if native is not None:
+        with _as_perception_error():
+            native.Scene.from_npz(os.fspath(path))
     try:
         with np.load(path, allow_pickle=False) as npz:
             arrays = {k: npz[k] for k in npz.files}
     except (OSError, ValueError) as exc:
-        raise SceneContractError(f"cannot read {os.fspath(path)} as .npz: {exc}") from exc
-    meta = validate_scene(arrays)
-    return Scene(
-        image=arrays["image"],
-        depth=arrays["depth"],
-        panoptic=arrays["panoptic"],
-        segment_id=arrays["segment_id"],
-        segment_isthing=arrays["segment_isthing"],
-        segment_category=arrays["segment_category"],
-        segment_score=arrays["segment_score"],
-        meta=meta,
-    )
+        raise SceneError(
+            f"cannot read scene {os.fspath(path)}: {exc}", path=os.fspath(path)
+        ) from exc
+    meta = decode_meta(_key(arrays, "meta_json"))
+    names = [f.name for f in fields(PerceivedScene) if "dtype" in f.metadata]
+    return PerceivedScene(**{name: _key(arrays, name) for name in names}, meta=meta)
+
+
+def _key(arrays: Mapping[str, np.ndarray], key: str) -> np.ndarray:
+    if key not in arrays:
+        raise SceneError(f"scene.npz: missing key '{key}'", key=key)
+    return arrays[key]
