@@ -1,4 +1,4 @@
-"""Python overhead of ``ldcore.plan`` against ``ld-cli plan`` (issue target: <= 5 %).
+"""Python overhead of ``ldcore.plan`` against ``ld-cli plan`` (target: <= 5 %).
 
 Both run the same Rust planner on the same 512x512 scene with N = 2000 strokes. The CLI
 reports how long its planning step took (``timings_ms.plan`` of ``--json``: ``plan_scene``
@@ -14,15 +14,14 @@ read + plan), the cost of the stroke arrays on first access, and the whole CLI p
     python py/scripts/bench_api.py [--scene scene.npz] [--repeats 15] [--json]
 
 Without ``--scene`` the scene is scikit-image's astronaut through the offline perception
-backends (512x512). Needs the native module (``maturin develop --release``) and a release
-``ld-cli`` (``$LD_CLI`` or target/release/ld-cli).
+backends (512x512). Needs the native module (``make native``) and a release ``ld-cli``
+(``$LD_CLI``, else the build in Cargo's target folder).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import os
 import statistics
 import subprocess
 import sys
@@ -33,22 +32,24 @@ from typing import Any
 
 import ldcore
 
-REPO = Path(__file__).resolve().parents[2]
+# The ld-cli lookup is shared with the tests (py/tests/support/cli.py).
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from support.cli import find_ld_cli  # noqa: E402
 
 
 def find_cli(given: str | None) -> str:
-    for cand in (given, os.environ.get("LD_CLI"), REPO / "target/release/ld-cli"):
-        if cand and Path(cand).is_file():
-            return str(cand)
-    sys.exit("ld-cli not found: build it (cargo build --release -p ld-cli) or pass --cli")
+    found = given if given and Path(given).is_file() else find_ld_cli(("release",))
+    if found is None:
+        sys.exit("ld-cli not found: build it (cargo build --release -p ld-cli) or pass --cli")
+    return found
 
 
 def astronaut_scene(path: Path) -> None:
     from ldcore.perception import perceive
     from skimage import data
 
-    scene = ldcore.Scene.from_perception(perceive(data.astronaut(), seg="classic", depth="classic"))
-    scene.to_npz(path)
+    perceived = perceive(data.astronaut(), seg="classic", depth="classic")
+    ldcore.Scene.from_perception(perceived).to_npz(path)
 
 
 def run_cli(cli: str, scene: Path, out: Path, n: int, k: int, seed: int) -> dict[str, float]:

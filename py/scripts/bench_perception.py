@@ -4,10 +4,12 @@
 * classic segmentation + classic depth on 512x512 photos (target: <= 1.0 s)
 * the person model (MediaPipe selfie segmentation via cv2.dnn; target: <= 100 ms)
 * Depth Anything V2 Small, DPT-Hybrid (MiDaS v3) and Mask2Former Swin-T (COCO panoptic) on
-  the CPU, built from hand-written copies of the released configs with *random weights of
-  the real size* (the time does not depend on the weights; nothing is downloaded)
+  the CPU, built from hand-written copies of the released configs (py/tests/support/models.py)
+  with *random weights of the real size* (the time does not depend on the weights; nothing is
+  downloaded)
 
-Usage: ``PYTHONPATH=python python scripts/bench_perception.py [--repeat 7] [--no-models]``.
+Usage: ``.venv/bin/python py/scripts/bench_perception.py [--repeat 7] [--no-models]`` (the
+test environment: ``make venv-test``; ``make bench`` runs it).
 """
 
 from __future__ import annotations
@@ -22,13 +24,13 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-try:
-    import ldcore.perception  # noqa: F401
-except ImportError:  # run from a source checkout without PYTHONPATH
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "python"))
-
 import cv2
 import numpy as np
+from ldcore.perception.errors import MODELS_EXTRA_HINT
+
+# The model builders are shared with the tests (py/tests/support/models.py).
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from support import models  # noqa: E402
 
 
 def median_time(fn: Callable[[], Any], repeat: int, warmup: int = 1) -> tuple[float, list[float]]:
@@ -106,79 +108,8 @@ def bench_person(repeat: int) -> dict[str, Any]:
     }
 
 
-def depth_anything_v2_small() -> Any:
-    """Depth-Anything-V2-Small-hf's architecture (24.8M parameters), random weights."""
-    from transformers import DepthAnythingConfig, DepthAnythingForDepthEstimation, Dinov2Config
-
-    backbone = Dinov2Config(  # type: ignore[call-arg]
-        hidden_size=384,
-        num_hidden_layers=12,
-        num_attention_heads=6,
-        intermediate_size=1536,
-        image_size=518,
-        patch_size=14,
-        out_features=["stage3", "stage6", "stage9", "stage12"],
-        reshape_hidden_states=False,
-        apply_layernorm=True,
-    )
-    config = DepthAnythingConfig(  # type: ignore[call-arg]
-        backbone_config=backbone,
-        reassemble_hidden_size=384,
-        reassemble_factors=[4, 2, 1, 0.5],
-        neck_hidden_sizes=[48, 96, 192, 384],
-        fusion_hidden_size=64,
-        head_hidden_size=32,
-        patch_size=14,
-        depth_estimation_type="relative",
-    )
-    return DepthAnythingForDepthEstimation(config).eval()
-
-
-def dpt_hybrid_midas() -> Any:
-    """Intel/dpt-hybrid-midas's architecture (ViT-B/16 on a BiT-R50 stem, ~123M params)."""
-    from transformers import BitConfig, DPTConfig, DPTForDepthEstimation
-
-    bit = BitConfig(  # type: ignore[call-arg]
-        global_padding="same",
-        layer_type="bottleneck",
-        depths=[3, 4, 9],
-        out_features=["stage1", "stage2", "stage3"],
-        embedding_dynamic_padding=True,
-    )
-    config = DPTConfig(  # type: ignore[call-arg]
-        is_hybrid=True,
-        backbone_config=bit,
-        backbone_featmap_shape=[1, 1024, 24, 24],
-        neck_hidden_sizes=[256, 512, 768, 768],
-        reassemble_factors=[1, 1, 1, 0.5],
-        readout_type="project",
-        image_size=384,
-    )
-    return DPTForDepthEstimation(config).eval()
-
-
-def mask2former_swin_tiny() -> Any:
-    """facebook/mask2former-swin-tiny-coco-panoptic's architecture (47.4M params)."""
-    from transformers import Mask2FormerConfig, Mask2FormerForUniversalSegmentation, SwinConfig
-
-    swin = SwinConfig(  # type: ignore[call-arg]
-        embed_dim=96,
-        depths=[2, 2, 6, 2],
-        num_heads=[3, 6, 12, 24],
-        window_size=7,
-        image_size=224,
-        drop_path_rate=0.3,
-        out_features=["stage1", "stage2", "stage3", "stage4"],
-    )
-    config = Mask2FormerConfig(  # type: ignore[call-arg]
-        backbone_config=swin, num_labels=133, num_queries=100
-    )
-    return Mask2FormerForUniversalSegmentation(config).eval()
-
-
 def bench_models(repeat: int) -> dict[str, Any]:
     import torch
-    from transformers import DPTImageProcessorPil, Mask2FormerImageProcessorPil
 
     torch.manual_seed(0)
     img = photos_512()["astronaut"]
@@ -202,33 +133,15 @@ def bench_models(repeat: int) -> dict[str, Any]:
             "preprocess_s": round(t_pre, 3),
         }
 
-    da = depth_anything_v2_small()
-    da_proc = DPTImageProcessorPil(
-        size={"height": 518, "width": 518},
-        keep_aspect_ratio=True,
-        ensure_multiple_of=14,
-        resample=3,
-        image_mean=[0.485, 0.456, 0.406],
-        image_std=[0.229, 0.224, 0.225],
+    run(
+        models.depth_anything_v2_small(),
+        models.depth_anything_processor(518),
+        "depth_anything_v2_small",
     )
-    run(da, da_proc, "depth_anything_v2_small")
-    del da
-    dpt = dpt_hybrid_midas()
-    dpt_proc = DPTImageProcessorPil(
-        size={"height": 384, "width": 384},
-        keep_aspect_ratio=False,
-        image_mean=[0.5, 0.5, 0.5],
-        image_std=[0.5, 0.5, 0.5],
-        resample=3,
-    )
-    run(dpt, dpt_proc, "dpt_hybrid_midas")
-    del dpt
-    m2f = mask2former_swin_tiny()
+    run(models.dpt_hybrid_midas(), models.midas_processor(384), "dpt_hybrid_midas")
+    m2f = models.mask2former_swin_tiny()
     for short in (384, 800):
-        proc = Mask2FormerImageProcessorPil(
-            size={"shortest_edge": short, "longest_edge": 1333}, size_divisor=32
-        )
-        run(m2f, proc, f"mask2former_swin_tiny_{short}")
+        run(m2f, models.mask2former_processor(short, 1333), f"mask2former_swin_tiny_{short}")
     return res
 
 
@@ -253,7 +166,7 @@ def main() -> int:
         try:
             out["models_random_weights"] = bench_models(args.model_repeat)
         except ImportError as exc:
-            out["models_random_weights"] = {"skipped": f"{exc} (pip install 'ldcore[models]')"}
+            out["models_random_weights"] = {"skipped": f"{exc} ({MODELS_EXTRA_HINT})"}
     if args.json:
         print(json.dumps(out))
         return 0

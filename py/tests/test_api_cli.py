@@ -4,28 +4,13 @@ quality figures. Scenes written by Python are read by the CLI."""
 
 from __future__ import annotations
 
-import json
-import os
-import subprocess
 from pathlib import Path
 
 import ldcore
 import numpy as np
 import pytest
 from PIL import Image
-
-REPO = Path(__file__).resolve().parents[2]
-
-
-def ld_cli() -> str:
-    for cand in (
-        os.environ.get("LD_CLI"),
-        REPO / "target/release/ld-cli",
-        REPO / "target/debug/ld-cli",
-    ):
-        if cand and Path(cand).is_file():
-            return str(cand)
-    pytest.fail("ld-cli is not built: run `cargo build --release -p ld-cli` or set LD_CLI")
+from support.cli import run_cli, run_cli_json, run_cli_ok
 
 
 def make_scene(h: int = 90, w: int = 120) -> ldcore.Scene:
@@ -88,13 +73,7 @@ CASES = [
 def test_cli_and_python_give_the_same_plan(scene_file, tmp_path, cli_args, kwargs):
     scene, path = scene_file
     out = tmp_path / "cli"
-    r = subprocess.run(
-        [ld_cli(), "plan", "--scene", str(path), *cli_args, "-o", str(out), "--json", "--no-gif"],
-        capture_output=True,
-        text=True,
-    )
-    assert r.returncode == 0, r.stderr
-    summary = json.loads(r.stdout)
+    summary = run_cli_json("plan", "--scene", str(path), *cli_args, "-o", str(out), "--no-gif")
 
     # The scene as the CLI read it (from the file) and as Python holds it give one plan.
     for source in (scene, ldcore.Scene.from_npz(path)):
@@ -127,24 +106,27 @@ def test_cli_and_python_give_the_same_plan(scene_file, tmp_path, cli_args, kwarg
 def test_a_different_seed_gives_a_different_random_order(scene_file, tmp_path):
     scene, path = scene_file
     out = tmp_path / "cli"
-    r = subprocess.run(
-        [ld_cli(), "plan", "--scene", str(path), "-n", "300", "--order", "random"]
-        + ["--seed", "1", "-o", str(out), "--no-gif"],
-        capture_output=True,
-        text=True,
+    run_cli_ok(
+        "plan",
+        "--scene",
+        str(path),
+        "-n",
+        "300",
+        "--order",
+        "random",
+        "--seed",
+        "1",
+        "-o",
+        str(out),
+        "--no-gif",
     )
-    assert r.returncode == 0, r.stderr
     ldcore.plan(scene, n=300, order="random", seed=2).to_json(tmp_path / "py.json")
     assert (tmp_path / "py.json").read_bytes() != (out / "plan.json").read_bytes()
 
 
 def test_python_written_scene_is_what_the_cli_inspects(scene_file):
     scene, path = scene_file
-    r = subprocess.run(
-        [ld_cli(), "inspect", "--scene", str(path), "--json"], capture_output=True, text=True
-    )
-    assert r.returncode == 0, r.stderr
-    info = json.loads(r.stdout)
+    info = run_cli_json("inspect", "--scene", str(path))
     assert (info["width_px"], info["height_px"], info["segments"], info["things"]) == (
         scene.width,
         scene.height,
@@ -159,11 +141,7 @@ def test_python_written_scene_is_what_the_cli_inspects(scene_file):
 
 def test_cli_and_python_reject_the_same_bad_parameter(scene_file, tmp_path):
     scene, path = scene_file
-    r = subprocess.run(
-        [ld_cli(), "plan", "--scene", str(path), "-n", "100", "-k", "300", "-o", str(tmp_path)],
-        capture_output=True,
-        text=True,
-    )
+    r = run_cli("plan", "--scene", str(path), "-n", "100", "-k", "300", "-o", str(tmp_path))
     assert r.returncode == 2
     with pytest.raises(ldcore.InvalidParameterError) as info:
         ldcore.plan(scene, n=100, k=300)
@@ -185,16 +163,11 @@ def test_svg_export_matches_ld_cli_export(scene_file, tmp_path, cli_args, kwargs
     scene, _ = scene_file
     plan = ldcore.plan(scene, n=300, k=4, seed=1)
     plan.to_mcap(tmp_path / "plan.mcap")
-    r = subprocess.run(
-        [ld_cli(), "export", str(tmp_path / "plan.mcap"), "--svg", str(tmp_path / "cli.svg")]
-        + [*cli_args, "--json"],
-        capture_output=True,
-        text=True,
+    cli = run_cli_json(
+        "export", str(tmp_path / "plan.mcap"), "--svg", str(tmp_path / "cli.svg"), *cli_args
     )
-    assert r.returncode == 0, r.stderr
     summary = plan.to_svg(tmp_path / "py.svg", **kwargs)
     assert (tmp_path / "py.svg").read_bytes() == (tmp_path / "cli.svg").read_bytes()
-    cli = json.loads(r.stdout)
     assert summary["paper_mm"] == pytest.approx(tuple(cli["paper_mm"]))
     assert summary["mm_per_px"] == pytest.approx(cli["mm_per_px"])
     for key in ("layers", "paths", "pen_changes"):

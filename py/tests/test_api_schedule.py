@@ -4,9 +4,7 @@ the same run as `ld-cli run` on the same plan."""
 
 from __future__ import annotations
 
-import json
 import math
-import subprocess
 from pathlib import Path
 from typing import Any
 
@@ -21,7 +19,8 @@ from ldcore import (
     ScheduleParameterError,
     UnreachableError,
 )
-from test_contract_rust import arrays, ld_cli
+from support.cli import run_cli_json
+from support.scenes import astronaut_plan, astronaut_scene
 
 ACTIVITIES = {
     "wait",
@@ -86,14 +85,7 @@ def same(a: object, b: object) -> bool:
 
 @pytest.fixture(scope="module")
 def plan() -> ldcore.Plan:
-    from skimage import data
-
-    img = data.astronaut()[::8, ::8].copy()  # 64x64
-    a = arrays(*img.shape[:2])
-    scene = ldcore.Scene.from_arrays(
-        img, a["depth"], a["panoptic"], a["segment_id"], a["segment_isthing"]
-    )
-    return ldcore.plan(scene, n=N, k=3, seed=1)
+    return astronaut_plan(8, n=N, k=3, seed=1)  # 64x64
 
 
 @pytest.fixture(scope="module")
@@ -214,13 +206,7 @@ def test_joint_samples(sched: ldcore.Schedule) -> None:
 def test_same_run_as_the_cli(plan: ldcore.Plan, sched: ldcore.Schedule, tmp_path: Path) -> None:
     plan.to_mcap(tmp_path / "plan.mcap")
     out = tmp_path / "run"
-    r = subprocess.run(
-        [ld_cli(), "run", str(tmp_path / "plan.mcap"), "-o", str(out), "--json"],
-        capture_output=True,
-        text=True,
-    )
-    assert r.returncode == 0, r.stderr
-    cli = json.loads(r.stdout)
+    cli = run_cli_json("run", str(tmp_path / "plan.mcap"), "-o", str(out))
     assert cli["strokes_total"] == N
     assert math.isclose(cli["makespan_s"], sched.makespan_s, rel_tol=1e-12)
     ours = sched.summary
@@ -395,14 +381,7 @@ CELLS = Path(__file__).resolve().parents[2] / "crates" / "ld-sched" / "cells"
 def test_every_cell_schedules_varied_plans(seed: int) -> None:
     """Plans of different sizes, colour counts and orders schedule and verify on every cell the
     project ships (a 40-stroke plan once got the arms stuck making room for each other)."""
-    from skimage import data
-
-    step = (4, 8)[seed % 2]
-    img = data.astronaut()[::step, ::step].copy()
-    a = arrays(*img.shape[:2])
-    scene = ldcore.Scene.from_arrays(
-        img, a["depth"], a["panoptic"], a["segment_id"], a["segment_isthing"]
-    )
+    scene = astronaut_scene((4, 8)[seed % 2])
     n = (40, 120, 250)[seed % 3]
     plan = ldcore.plan(scene, n=n, k=(2, 3, 4)[seed % 3], seed=seed, group_colors=seed % 2 == 1)
     for cell in (

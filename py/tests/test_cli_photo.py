@@ -10,20 +10,19 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from test_contract_rust import ld_cli
+from support.cli import run_cli
+from support.scenes import astronaut
 
 
 def run(*args: str) -> subprocess.CompletedProcess[str]:
-    env = dict(os.environ, LD_PYTHON=sys.executable)
-    return subprocess.run([ld_cli(), *args], capture_output=True, text=True, env=env)
+    return run_cli(*args, env=dict(os.environ, LD_PYTHON=sys.executable))
 
 
 def test_photo_to_plan_keeps_the_scene(tmp_path: Path) -> None:
     from PIL import Image
-    from skimage import data
 
     photo = tmp_path / "astronaut.jpg"
-    Image.fromarray(data.astronaut()[::2, ::2].copy()).save(photo, quality=92)
+    Image.fromarray(astronaut(2)).save(photo, quality=92)
     out = tmp_path / "out"
     r = run(
         "plan",

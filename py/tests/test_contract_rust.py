@@ -6,55 +6,22 @@ with scikit-image's."""
 from __future__ import annotations
 
 import json
-import os
-import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
 from ldcore import _ldcore
 from ldcore.perception import PerceivedScene, save_scene
-
-REPO = Path(__file__).resolve().parents[2]
-
-
-def ld_cli() -> str:
-    for cand in (
-        os.environ.get("LD_CLI"),
-        REPO / "target/release/ld-cli",
-        REPO / "target/debug/ld-cli",
-    ):
-        if cand and Path(cand).is_file():
-            return str(cand)
-    pytest.fail("ld-cli is not built: run `cargo build --release -p ld-cli` or set LD_CLI")
+from support.cli import run_cli, run_cli_json
+from support.scenes import astronaut, contract_arrays
 
 
-def arrays(h: int = 24, w: int = 32) -> dict[str, np.ndarray]:
-    yy, xx = np.mgrid[0:h, 0:w]
-    img = np.stack([xx * 8 % 256, yy * 10 % 256, (xx + yy) * 4 % 256], -1).astype(np.uint8)
-    pan = np.where(xx < w // 2, 5, 9).astype(np.int32)
-    meta = json.dumps({"backend": "numpy-test", "categories": {"5": "person"}}).encode()
-    return {
-        "version": np.int32(1),
-        "image": img,
-        "depth": (yy / (h - 1)).astype(np.float32),
-        "panoptic": pan,
-        "segment_id": np.array([5, 9], np.int32),
-        "segment_isthing": np.array([1, 0], np.uint8),
-        "segment_category": np.array([1, 187], np.int32),
-        "segment_score": np.array([0.8, 1.0], np.float32),
-        "meta_json": np.frombuffer(meta, np.uint8),
-    }
-
-
-def inspect(path: Path) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [ld_cli(), "inspect", "--scene", str(path), "--json"], capture_output=True, text=True
-    )
+def inspect(path: Path):
+    return run_cli("inspect", "--scene", str(path), "--json")
 
 
 def test_the_sidecar_writes_exactly_the_keys_the_native_module_lists(tmp_path: Path) -> None:
-    a = arrays()
+    a = contract_arrays()
     scene = PerceivedScene(
         **{k: v for k, v in a.items() if k not in ("version", "meta_json")}, meta={"x": 1}
     )
@@ -69,7 +36,7 @@ def test_the_sidecar_writes_exactly_the_keys_the_native_module_lists(tmp_path: P
 
 def test_numpy_written_scene_is_read_by_rust(tmp_path: Path) -> None:
     p = tmp_path / "scene.npz"
-    np.savez_compressed(p, **arrays())
+    np.savez_compressed(p, **contract_arrays())
     r = inspect(p)
     assert r.returncode == 0, r.stderr
     info = json.loads(r.stdout)
@@ -77,7 +44,7 @@ def test_numpy_written_scene_is_read_by_rust(tmp_path: Path) -> None:
     assert info["painting_order"][0]["segment"] == 5  # the thing first
     assert info["meta"]["backend"] == "numpy-test"
     # uncompressed savez is read as well
-    np.savez(tmp_path / "plain.npz", **arrays())
+    np.savez(tmp_path / "plain.npz", **contract_arrays())
     assert inspect(tmp_path / "plain.npz").returncode == 0
 
 
@@ -108,7 +75,7 @@ def test_numpy_written_scene_is_read_by_rust(tmp_path: Path) -> None:
 def test_broken_scenes_are_rejected_naming_the_key(
     tmp_path: Path, key: str, value, expected: str
 ) -> None:
-    a = arrays()
+    a = contract_arrays()
     if value is None:
         del a[key]
     else:
@@ -123,36 +90,17 @@ def test_broken_scenes_are_rejected_naming_the_key(
 
 def test_plan_metrics_match_scikit_image(tmp_path: Path) -> None:
     from PIL import Image
-    from skimage import data
     from skimage.metrics import structural_similarity
 
-    img = data.astronaut()[::4, ::4].copy()  # 128x128
-    h, w = img.shape[:2]
-    a = arrays(h, w)
+    img = astronaut(4)  # 128x128
+    a = contract_arrays(*img.shape[:2])
     a["image"] = img
     p = tmp_path / "scene.npz"
     np.savez_compressed(p, **a)
     out = tmp_path / "out"
-    r = subprocess.run(
-        [
-            ld_cli(),
-            "plan",
-            "--scene",
-            str(p),
-            "-n",
-            "400",
-            "-k",
-            "8",
-            "-o",
-            str(out),
-            "--json",
-            "--no-gif",
-        ],
-        capture_output=True,
-        text=True,
+    summary = run_cli_json(
+        "plan", "--scene", str(p), "-n", "400", "-k", "8", "-o", str(out), "--no-gif"
     )
-    assert r.returncode == 0, r.stderr
-    summary = json.loads(r.stdout)
     painting = np.asarray(Image.open(out / "painting.png").convert("RGB"))
     mae = np.abs(painting.astype(np.int32) - img.astype(np.int32)).mean()
     ssim = structural_similarity(painting, img, channel_axis=-1)

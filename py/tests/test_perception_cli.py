@@ -15,16 +15,13 @@ import pytest
 from conftest import HAVE_TORCH
 from ldcore.perception import read_scene
 from PIL import Image
-
-PY_SRC = Path(__file__).resolve().parents[1] / "python"
+from support.cli import run_cli_json
 
 
 def cli(
     *args: str, env: dict | None = None, cwd: Path | None = None
 ) -> subprocess.CompletedProcess:
-    e = dict(os.environ)
-    e["PYTHONPATH"] = str(PY_SRC) + os.pathsep + e.get("PYTHONPATH", "")
-    e.update(env or {})
+    e = dict(os.environ, **(env or {}))
     return subprocess.run(
         [sys.executable, "-m", "ldcore.perception", *args],
         capture_output=True,
@@ -334,34 +331,17 @@ def test_base_path_never_imports_torch(tmp_path, photo):
         f"main([{str(photo)!r}, '-o', {str(tmp_path / 's.npz')!r}, '--json'])\n"
         "assert 'torch' not in sys.modules\n"
     )
-    e = dict(os.environ, PYTHONPATH=str(PY_SRC), **no_models_env(tmp_path))
+    e = dict(os.environ, **no_models_env(tmp_path))
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=e)
     assert r.returncode == 0, r.stderr
 
 
-def _ld_cli() -> str | None:
-    repo = Path(__file__).resolve().parents[2]
-    for cand in (
-        os.environ.get("LD_CLI"),
-        repo / "target/release/ld-cli",
-        repo / "target/debug/ld-cli",
-    ):
-        if cand and Path(cand).is_file():
-            return str(cand)
-    return None
-
-
-@pytest.mark.skipif(_ld_cli() is None, reason="ld-cli is not built (cargo build -p ld-cli)")
 def test_sidecar_scene_is_read_by_rust(tmp_path, photo):
     out = tmp_path / "scene.npz"
     r = cli(str(photo), "-o", str(out), "--seg", "classic", "--depth", "classic", "--json")
     assert r.returncode == 0, r.stderr
     s = one_json_line(r.stdout)
-    insp = subprocess.run(
-        [_ld_cli(), "inspect", "--scene", str(out), "--json"], capture_output=True, text=True
-    )
-    assert insp.returncode == 0, insp.stderr
-    info = json.loads(insp.stdout)
+    info = run_cli_json("inspect", "--scene", str(out))
     assert (info["width_px"], info["height_px"]) == (512, 512)
     assert info["segments"] == s["seg"]["segments"] and info["things"] == s["seg"]["things"]
     assert info["meta"]["segmentation"]["backend"] == "classic"

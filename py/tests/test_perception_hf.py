@@ -5,11 +5,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import HAVE_TORCH, M2F_LABELS
+from conftest import HAVE_TORCH
 from ldcore.perception import BackendUnavailableError, check_scene, perceive, registry
 from ldcore.perception.coco import COCO_PANOPTIC_CATEGORIES, category_isthing
 from ldcore.perception.hf import inverse_depth_to_contract, panoptic_from_queries
 from scipy.stats import spearmanr
+from support.models import M2F_LABELS
 
 needs_torch = pytest.mark.skipif(not HAVE_TORCH, reason="torch/transformers not installed")
 

@@ -12,7 +12,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_contract_rust import REPO, arrays, ld_cli
+from support.cli import REPO, run_cli, run_cli_json, run_cli_ok
+from support.scenes import write_astronaut_npz
 
 SVG = "{http://www.w3.org/2000/svg}"
 INK = "{http://www.inkscape.org/namespaces/inkscape}"
@@ -20,42 +21,14 @@ INK = "{http://www.inkscape.org/namespaces/inkscape}"
 
 @pytest.fixture(scope="module")
 def plan_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    from skimage import data
-
     tmp = tmp_path_factory.mktemp("export")
-    img = data.astronaut()[::4, ::4].copy()  # 128x128
-    a = arrays(*img.shape[:2])
-    a["image"] = img
-    np.savez_compressed(tmp / "scene.npz", **a)
-    r = subprocess.run(
-        [
-            ld_cli(),
-            "plan",
-            "--scene",
-            str(tmp / "scene.npz"),
-            "-n",
-            "300",
-            "-k",
-            "4",
-            "-o",
-            str(tmp),
-            "--no-gif",
-        ],
-        capture_output=True,
-        text=True,
-    )
-    assert r.returncode == 0, r.stderr
+    scene = write_astronaut_npz(tmp / "scene.npz", 4)  # 128x128
+    run_cli_ok("plan", "--scene", str(scene), "-n", "300", "-k", "4", "-o", str(tmp), "--no-gif")
     return tmp
 
 
 def export(plan_dir: Path, *extra: str) -> dict:
-    r = subprocess.run(
-        [ld_cli(), "export", str(plan_dir / "plan.mcap"), "--json", *extra],
-        capture_output=True,
-        text=True,
-    )
-    assert r.returncode == 0, r.stderr
-    return json.loads(r.stdout)
+    return run_cli_json("export", str(plan_dir / "plan.mcap"), *extra)
 
 
 def plan_json(plan_dir: Path) -> dict:
@@ -187,7 +160,7 @@ def test_gcode_round_trips_to_the_plan(plan_dir: Path, tmp_path: Path, profile: 
 
 def test_export_bad_input(plan_dir: Path, tmp_path: Path) -> None:
     def run(*args: str) -> subprocess.CompletedProcess[str]:
-        return subprocess.run([ld_cli(), "export", *args], capture_output=True, text=True)
+        return run_cli("export", *args)
 
     for args, expected in [
         ((str(plan_dir / "plan.mcap"),), "nothing to export"),

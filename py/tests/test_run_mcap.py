@@ -7,13 +7,13 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
 from collections import defaultdict
 from pathlib import Path
 
-import numpy as np
+import ldcore
 import pytest
-from test_contract_rust import arrays, ld_cli
+from support.cli import run_cli_ok
+from support.scenes import write_astronaut_npz
 
 JOINT_TOPICS = ("/left/joint_states", "/right/joint_states")
 FOXGLOVE = {
@@ -27,32 +27,11 @@ FOXGLOVE = {
 
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    from skimage import data
-
     tmp = tmp_path_factory.mktemp("run")
-    img = data.astronaut()[::8, ::8].copy()  # 64x64
-    a = arrays(*img.shape[:2])
-    a["image"] = img
-    np.savez_compressed(tmp / "scene.npz", **a)
-    r = subprocess.run(
-        [
-            ld_cli(),
-            "run",
-            "--scene",
-            str(tmp / "scene.npz"),
-            "-n",
-            "40",
-            "-k",
-            "3",
-            "-o",
-            str(tmp),
-            "--no-gif",
-            "--json",
-        ],
-        capture_output=True,
-        text=True,
+    scene = write_astronaut_npz(tmp / "scene.npz", 8)  # 64x64
+    r = run_cli_ok(
+        "run", "--scene", str(scene), "-n", "40", "-k", "3", "-o", str(tmp), "--no-gif", "--json"
     )
-    assert r.returncode == 0, r.stderr
     (tmp / "stdout.json").write_text(r.stdout)
     return tmp
 
@@ -118,17 +97,7 @@ def test_joint_values_within_limits_and_transforms(run_dir: Path) -> None:
         n = 0
         for _s, channel, _m, msg in reader.iter_decoded_messages(topics=list(JOINT_TOPICS)):
             prefix = channel.topic.split("/")[1] + "_"
-            assert [j.name for j in msg.joints] == [
-                prefix + x
-                for x in (
-                    "shoulder_pan_joint",
-                    "shoulder_lift_joint",
-                    "elbow_joint",
-                    "wrist_1_joint",
-                    "wrist_2_joint",
-                    "wrist_3_joint",
-                )
-            ]
+            assert [j.name for j in msg.joints] == [prefix + x for x in ldcore.ur5e.joint_names]
             for j in msg.joints:
                 limit = math.pi if j.name.endswith("elbow_joint") else 2 * math.pi
                 assert -limit - 1e-9 <= j.position <= limit + 1e-9, (j.name, j.position)

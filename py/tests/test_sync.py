@@ -18,7 +18,7 @@ from pathlib import Path
 import ldcore
 import pytest
 from ldcore.sync import ARMS, Progress, parse_line, serve
-from test_contract_rust import arrays
+from support.scenes import astronaut_plan
 
 DEMO_CELL = Path(__file__).resolve().parents[2] / "crates" / "ld-sched" / "cells" / "wide.toml"
 SYNC = re.compile(r"^\s*ld_sync\((\d+), (\d+)\)\s*$")
@@ -26,14 +26,7 @@ SYNC = re.compile(r"^\s*ld_sync\((\d+), (\d+)\)\s*$")
 
 @pytest.fixture(scope="module")
 def scripts() -> dict[str, str]:
-    from skimage import data
-
-    img = data.astronaut()[::8, ::8].copy()
-    a = arrays(*img.shape[:2])
-    scene = ldcore.Scene.from_arrays(
-        img, a["depth"], a["panoptic"], a["segment_id"], a["segment_isthing"]
-    )
-    plan = ldcore.plan(scene, n=40, k=3, seed=2)
+    plan = astronaut_plan(8, n=40, k=3, seed=2)
     sched = ldcore.schedule(plan, ldcore.Cell.from_file(DEMO_CELL), arms="both")
     return {side: sched.urscript(side, sync="127.0.0.1:30999") for side in ARMS}
 
