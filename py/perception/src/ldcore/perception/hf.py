@@ -92,28 +92,28 @@ def _load_error(loc: Located, exc: Exception) -> BackendUnavailableError:
     return BackendUnavailableError(f"cannot load {what}: {first} (fix: {hint})")
 
 
-@lru_cache(maxsize=4)
+@lru_cache(maxsize=6)
+def _load_pretrained(
+    model_class: str, load_from: str, device: str, local_only: bool
+) -> tuple[Any, Any]:
+    """The image processor and the model (transformers' class ``model_class``) of a folder or
+    hub id, on ``device``; cached for the process."""
+    _, transformers = require_torch()
+    kw = {"local_files_only": True} if local_only else {}
+    processor = transformers.AutoImageProcessor.from_pretrained(
+        load_from, **kw, **_processor_kwargs()
+    )
+    model = getattr(transformers, model_class).from_pretrained(load_from, **kw)
+    model.to(device).eval()
+    return processor, model
+
+
 def _load_depth(load_from: str, device: str, local_only: bool) -> tuple[Any, Any]:
-    _, transformers = require_torch()
-    kw = {"local_files_only": True} if local_only else {}
-    processor = transformers.AutoImageProcessor.from_pretrained(
-        load_from, **kw, **_processor_kwargs()
-    )
-    model = transformers.AutoModelForDepthEstimation.from_pretrained(load_from, **kw)
-    model.to(device).eval()
-    return processor, model
+    return _load_pretrained("AutoModelForDepthEstimation", load_from, device, local_only)
 
 
-@lru_cache(maxsize=2)
 def _load_mask2former(load_from: str, device: str, local_only: bool) -> tuple[Any, Any]:
-    _, transformers = require_torch()
-    kw = {"local_files_only": True} if local_only else {}
-    processor = transformers.AutoImageProcessor.from_pretrained(
-        load_from, **kw, **_processor_kwargs()
-    )
-    model = transformers.Mask2FormerForUniversalSegmentation.from_pretrained(load_from, **kw)
-    model.to(device).eval()
-    return processor, model
+    return _load_pretrained("Mask2FormerForUniversalSegmentation", load_from, device, local_only)
 
 
 def _load(loader: Any, loc: Located, device: str) -> tuple[Any, Any]:

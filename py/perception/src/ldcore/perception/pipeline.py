@@ -30,6 +30,8 @@ DEVICES = ("auto", "cpu", "cuda", "mps")
 # auto preference, best first
 SEG_AUTO_ORDER = ("mask2former", "detectron2", "person", "classic")
 DEPTH_AUTO_ORDER = ("depth-anything", "midas", "classic")
+# backends that need the models extra (torch + transformers)
+TORCH_BACKENDS = ("mask2former", "detectron2", "midas", "depth-anything")
 # Gaussian smoothing of the depth map: sigma as a fraction of the longer image side.
 DEFAULT_SIGMA_FRAC = 0.005
 GENERATOR = "ldcore.perception"
@@ -66,24 +68,7 @@ def choose_seg(requested: str, model: str | None, models_dir: str | None) -> Cho
             loc = _hub_located("mask2former", model, models_dir)
         return Choice(requested, loc)
 
-    if model is not None and _model_backend(model) is None:
-        raise BadInputError(f"--seg-model {model}: give the backend too (--seg ...)")
-    reasons: list[str] = []
-    for cand in SEG_AUTO_ORDER:
-        if cand == "classic":
-            return Choice("classic", None, reasons)
-        if cand in ("mask2former", "detectron2") and not _torch_present():
-            reasons.append(f"{cand}: torch/transformers not installed")
-            continue
-        if cand == "detectron2" and importlib.util.find_spec("detectron2") is None:
-            reasons.append("detectron2: not installed")
-            continue
-        loc = registry.locate(cand, model if cand == _model_backend(model) else None, models_dir)
-        if loc is None:
-            reasons.append(f"{cand}: no local weights")
-            continue
-        return Choice(cand, loc, reasons)
-    raise AssertionError("unreachable")
+    return _choose_auto("seg", SEG_AUTO_ORDER, model, models_dir)
 
 
 def choose_depth(requested: str, model: str | None, models_dir: str | None) -> Choice:
@@ -97,21 +82,32 @@ def choose_depth(requested: str, model: str | None, models_dir: str | None) -> C
         _require_models_extra(requested)
         loc = registry.locate(requested, model, models_dir)
         return Choice(requested, loc or _hub_located(requested, model, models_dir))
+    return _choose_auto("depth", DEPTH_AUTO_ORDER, model, models_dir)
+
+
+def _choose_auto(
+    kind: str, order: tuple[str, ...], model: str | None, models_dir: str | None
+) -> Choice:
+    """``auto``: the first backend of ``order`` whose packages and weights are here (the
+    last, ``classic``, always is); the reasons the better ones were passed over."""
     if model is not None and _model_backend(model) is None:
-        raise BadInputError(f"--depth-model {model}: give the backend too (--depth ...)")
+        raise BadInputError(f"--{kind}-model {model}: give the backend too (--{kind} ...)")
     reasons: list[str] = []
-    for cand in DEPTH_AUTO_ORDER:
+    for cand in order:
         if cand == "classic":
             return Choice("classic", None, reasons)
-        if not _torch_present():
+        if cand in TORCH_BACKENDS and not _torch_present():
             reasons.append(f"{cand}: torch/transformers not installed")
+            continue
+        if cand == "detectron2" and importlib.util.find_spec("detectron2") is None:
+            reasons.append("detectron2: not installed")
             continue
         loc = registry.locate(cand, model if cand == _model_backend(model) else None, models_dir)
         if loc is None:
             reasons.append(f"{cand}: no local weights")
             continue
         return Choice(cand, loc, reasons)
-    raise AssertionError("unreachable")
+    raise AssertionError("unreachable: every order ends with classic")
 
 
 def _model_backend(model: str | None) -> str | None:
