@@ -7,13 +7,20 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 PIP := $(PY) -m pip --disable-pip-version-check -q
-CLI := target/release/ld-cli
-# The native module ldcore._ldcore, built in place by maturin so that PYTHONPATH=py/python finds it.
+# Cargo's output folder: $CARGO_TARGET_DIR when it is set (as cargo does), else target/.
+TARGET_DIR := $(or $(CARGO_TARGET_DIR),target)
+CLI := $(TARGET_DIR)/release/ld-cli
+# The native module ldcore._ldcore: maturin builds it into py/python/ldcore and installs the
+# package `ldcore` into the venv in editable mode. It embeds every crate, so it is rebuilt when
+# any of their sources (and the files they include: URDF, profiles, default cell) changes.
 NATIVE := py/python/ldcore/_ldcore.abi3.so
+NATIVE_SOURCES := Cargo.toml Cargo.lock py/Cargo.toml py/pyproject.toml \
+	$(shell find crates py/src -type f -not -path '*/tests/*' -not -path '*/benches/*')
 DEMO := out/demo
-# The demo's two arms: a 300 mm square canvas with the bases at opposite corners (the built-in
-# 160x200 mm cell leaves the arms no room to draw at the same time), each depth frame drawn colour
-# by colour to keep pen changes few.
+# The demo's two arms: crates/ld-sched/cells/wide.toml, a 560 mm square canvas between two
+# facing arms with the pen racks along its edges (on the built-in 160x200 mm cell the arms have
+# no room to draw at the same time); each depth frame drawn colour by colour to keep pen
+# changes few.
 DEMO_RUN := --cell crates/ld-sched/cells/wide.toml --group-colors
 export LD_PYTHON := $(abspath $(PY))
 
@@ -38,7 +45,7 @@ $(VENV)/.test-installed: py/requirements-test.txt $(VENV)/.base-installed
 	$(PIP) install -r py/requirements-test.txt
 	touch $@
 
-$(NATIVE): $(VENV)/.test-installed py/Cargo.toml py/pyproject.toml Cargo.lock $(wildcard py/src/*.rs) $(wildcard crates/ld-core/src/*.rs)
+$(NATIVE): $(VENV)/.base-installed $(NATIVE_SOURCES)
 	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --release --locked -m py/Cargo.toml
 	touch $@
 
@@ -80,11 +87,17 @@ py-lint: venv-test
 	$(VENV)/bin/ruff format --check py
 
 py-test: venv-test build $(NATIVE)
-	cd py && LD_STRICT_TESTS=1 LD_CLI=$(abspath $(CLI)) PYTHONPATH=python HF_HUB_OFFLINE=1 ../$(PY) -m pytest -q -rs tests
+	cd py && LD_STRICT_TESTS=1 LD_CLI=$(abspath $(CLI)) HF_HUB_OFFLINE=1 ../$(PY) -m pytest -q -rs tests
 
-bench: build
-	cargo bench -p ld-core --bench plan_2000
+# Every benchmark the README quotes (medians; on a shared machine run them once, not in loops).
+bench: venv-test build $(NATIVE)
+	cargo bench --locked -p ld-core --bench plan_2000
+	cargo bench --locked -p ld-kin --bench ik
+	cargo bench --locked -p ld-sched
+	LD_CLI=$(abspath $(CLI)) $(PY) py/scripts/bench_api.py
+	$(PY) py/scripts/bench_perception.py
 
 clean:
-	rm -rf target out $(VENV)
+	cargo clean
+	rm -rf out $(VENV)
 	rm -f py/python/ldcore/*.so
