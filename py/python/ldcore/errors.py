@@ -20,8 +20,11 @@ Rust errors are mapped onto them in one place (``py/src/errors.rs``)::
     │                               scheduler parameter is out of range; ``.parameter``
     └── LdIOError               (also an OSError) an output could not be written; ``.path``
 
+The contracts named here are the headings of ARCHITECTURE.md at the repository root.
+
 This module is pure Python and never imports the native module, so it can be imported (and
-its classes caught) without a built ``ldcore._ldcore``.
+its classes caught) without a built ``ldcore._ldcore``. The perception sidecar's
+``ldcore.perception.SceneError`` subclasses :class:`SceneError` where this module is installed.
 """
 
 from __future__ import annotations
