@@ -9,6 +9,7 @@ HF cache snapshot) or, for an explicitly requested backend, from the hub (which 
 from __future__ import annotations
 
 import importlib.util
+from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
 
@@ -158,16 +159,34 @@ def inverse_depth_to_contract(pred: np.ndarray, size: tuple[int, int]) -> np.nda
     return np.clip((a - lo) / (hi - lo), 0.0, 1.0).astype(np.float32)
 
 
-def hf_depth(rgb: np.ndarray, loc: Located, device: str, backend: str) -> DepthMap:
-    """Monocular depth with a transformers depth model (DPT / Depth Anything)."""
+@dataclass
+class _Forward:
+    """One forward pass of a loaded model on a photo."""
+
+    model: Any
+    inputs: Any  # the processor's output (pixel_values, pixel_mask, ...)
+    pixel_values: Any  # the network input, on the device
+    out: Any  # the model's output
+    device: str
+
+
+def _forward(loader: Any, loc: Located, device: str, rgb: np.ndarray) -> _Forward:
+    """Load (cached) the model ``loader`` gives for ``loc``, preprocess ``rgb`` and run it."""
     torch, _ = require_torch()
     dev = resolve_device(device)
-    processor, model = _load(_load_depth, loc, dev)
+    processor, model = _load(loader, loc, dev)
     inputs = processor(images=rgb, return_tensors="pt")
     pixel_values = inputs["pixel_values"].to(dev)
     with torch.inference_mode():
         out = model(pixel_values=pixel_values)
-    pred = out.predicted_depth
+    return _Forward(model, inputs, pixel_values, out, dev)
+
+
+def hf_depth(rgb: np.ndarray, loc: Located, device: str, backend: str) -> DepthMap:
+    """Monocular depth with a transformers depth model (DPT / Depth Anything)."""
+    run = _forward(_load_depth, loc, device, rgb)
+    pixel_values, model, dev = run.pixel_values, run.model, run.device
+    pred = run.out.predicted_depth
     if pred.ndim == 4:
         pred = pred[:, 0]
     raw = pred[0].float().cpu().numpy()
@@ -274,13 +293,9 @@ def mask2former_segment(
     0.8); pixels no kept segment claims become one "unlabeled" stuff segment.
     """
     torch, _ = require_torch()
-    dev = resolve_device(device)
-    processor, model = _load(_load_mask2former, loc, dev)
-    inputs = processor(images=rgb, return_tensors="pt")
-    pixel_values = inputs["pixel_values"].to(dev)
-    with torch.inference_mode():
-        out = model(pixel_values=pixel_values)
-    ph, pw = pixel_values.shape[-2:]
+    run = _forward(_load_mask2former, loc, device, rgb)
+    inputs, out, model, dev = run.inputs, run.out, run.model, run.device
+    ph, pw = run.pixel_values.shape[-2:]
     # Valid (unpadded) part of the network input.
     vh, vw = ph, pw
     if "pixel_mask" in inputs:
