@@ -34,7 +34,7 @@ distribution (``ldcore-perception``, in py/perception) that ships only the folde
 
 from __future__ import annotations
 
-from pkgutil import extend_path
+from pkgutil import extend_path as _extend_path
 from typing import TYPE_CHECKING, Any
 
 from . import errors as _errors
@@ -75,7 +75,7 @@ if TYPE_CHECKING:
 # ldcore.perception lives in its own distribution. Installed into the same site-packages it is
 # an ordinary subpackage; anywhere else on sys.path (an editable install's .pth entry, another
 # prefix, PYTHONPATH) this adds its ldcore/ folder to the package's search path.
-__path__ = extend_path(__path__, __name__)
+__path__ = _extend_path(__path__, __name__)
 
 __version__ = "0.1.0"
 
@@ -112,7 +112,7 @@ def __getattr__(name: str) -> Any:
         except ImportError as e:
             raise ImportError(
                 f"ldcore.{name} needs the native module ldcore._ldcore, which is not built: "
-                "install the package (`pip install ./py`) or build it in place "
+                "install the package (`pip install ./py`) or, in a checkout, `make native` "
                 "(`maturin develop --release -m py/Cargo.toml`)"
             ) from e
         value = getattr(_ldcore, name)
