@@ -10,7 +10,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::error::{KinError, Result};
-use crate::model::Joints;
+use crate::model::{JOINTS, Joints};
 
 /// The whole cell.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -180,7 +180,7 @@ impl Default for MotionConfig {
             travel_speed_mm_s: 150.0,
             approach_speed_mm_s: 10.0,
             joint_speed_fraction: 0.5,
-            joint_accel_rad_s2: [2.0; 6],
+            joint_accel_rad_s2: [2.0; JOINTS],
             max_joint_step_rad: 0.05,
             joint_weights: [1.0, 1.0, 1.0, 0.6, 0.6, 0.6],
             reach_margin_mm: 30.0,

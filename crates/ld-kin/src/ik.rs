@@ -15,46 +15,8 @@ use std::f64::consts::{PI, TAU};
 use nalgebra::{Matrix3, Vector3};
 
 use crate::error::{IkFailure, KinError, Result, Singularity};
-use crate::frames::{Pose, check_pose, wrap_angle};
-use crate::model::{JOINTS, JointLimits, Joints, RobotModel};
-
-/// UR-type DH parameters (m). α is fixed to UR's (π/2, 0, 0, π/2, −π/2, 0).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct DhParams {
-    /// Base to shoulder height.
-    pub d1: f64,
-    /// Upper arm length (UR convention: negative).
-    pub a2: f64,
-    /// Forearm length (UR convention: negative).
-    pub a3: f64,
-    /// Shoulder-to-wrist lateral offset; also the radius of the shoulder-singularity cylinder.
-    pub d4: f64,
-    /// Wrist 1 to wrist 2 offset.
-    pub d5: f64,
-    /// Wrist 2 to flange offset.
-    pub d6: f64,
-}
-
-impl DhParams {
-    /// UR's link twists α1..α6.
-    pub const ALPHA: [f64; 6] = [PI / 2.0, 0.0, 0.0, PI / 2.0, -PI / 2.0, 0.0];
-
-    /// Finite, with non-zero upper arm and forearm.
-    pub fn is_valid(&self) -> bool {
-        let all = [self.d1, self.a2, self.a3, self.d4, self.d5, self.d6];
-        all.iter().all(|v| v.is_finite()) && self.a2.abs() > 1e-6 && self.a3.abs() > 1e-6
-    }
-
-    /// Longest distance from the shoulder to wrist-1 centre (stretched arm).
-    pub fn max_reach(&self) -> f64 {
-        self.a2.abs() + self.a3.abs()
-    }
-
-    /// Shortest distance from the shoulder to wrist-1 centre (folded arm).
-    pub fn min_reach(&self) -> f64 {
-        (self.a2.abs() - self.a3.abs()).abs()
-    }
-}
+use crate::model::{DhParams, JOINTS, JointLimits, Joints, RobotModel};
+use crate::pose::{Pose, check_pose, wrap_angle};
 
 /// One of the eight IK branches: the shoulder, wrist and elbow choices.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -708,14 +670,14 @@ impl RobotModel {
 }
 
 fn check_finite(q: &Joints) -> Result<()> {
-    crate::frames::check_finite(q, "joint state")
+    crate::pose::check_finite(q, "joint state")
 }
 
 #[cfg(test)]
 #[allow(clippy::unwrap_used, clippy::expect_used)]
 mod tests {
     use super::*;
-    use crate::frames::{pose_from_xyz_rpy, rotation_angle_between};
+    use crate::pose::{pose_from_xyz_rpy, rotation_angle_between};
     use proptest::prelude::*;
 
     fn model() -> RobotModel {
@@ -821,7 +783,7 @@ mod tests {
         assert!(matches!(m.ik(&pose), Err(KinError::NonFinite { .. })));
         let ok = pose_from_xyz_rpy([0.4, 0.2, 0.3], [PI, 0.0, 0.0]);
         assert!(matches!(
-            m.ik_nearest(&ok, &[f64::INFINITY; 6], &[1.0; 6]),
+            m.ik_nearest(&ok, &[f64::INFINITY; JOINTS], &[1.0; JOINTS]),
             Err(KinError::NonFinite { .. })
         ));
     }
@@ -831,8 +793,8 @@ mod tests {
         let m = model();
         let q0 = [0.4, -1.2, 1.5, -0.9, 1.1, 0.3 - TAU];
         let pose = m.tool0_pose(&q0);
-        let near = m.ik_nearest(&pose, &q0, &[1.0; 6]).unwrap();
-        for j in 0..6 {
+        let near = m.ik_nearest(&pose, &q0, &[1.0; JOINTS]).unwrap();
+        for j in 0..JOINTS {
             assert!((near.q[j] - q0[j]).abs() < 1e-9, "{near:?}");
         }
     }
@@ -857,7 +819,7 @@ mod tests {
             // distinct: no two returned solutions are the same joint vector
             for (i, a) in all.iter().enumerate() {
                 for b in &all[i + 1..] {
-                    let d = (0..6).map(|j| (a.q[j] - b.q[j]).abs()).fold(0.0, f64::max);
+                    let d = (0..JOINTS).map(|j| (a.q[j] - b.q[j]).abs()).fold(0.0, f64::max);
                     prop_assert!(d > 1e-6, "{a:?} {b:?}");
                 }
             }
@@ -893,7 +855,7 @@ mod tests {
             // a smooth joint-space curve; its poses form a smooth Cartesian path
             let curve = |t: f64| -> Joints {
                 let mut q = q0;
-                for j in 0..6 { q[j] += 0.4 * dir[j] * t + 0.3 * bend[j] * t * t; }
+                for j in 0..JOINTS { q[j] += 0.4 * dir[j] * t + 0.3 * bend[j] * t * t; }
                 q
             };
             let n = 200;
@@ -904,7 +866,7 @@ mod tests {
             for i in 1..=n {
                 let q_true = curve(i as f64 / n as f64);
                 let sol = m.ik_nearest(&m.tool0_pose(&q_true), &prev, &weights).unwrap();
-                let step = (0..6).map(|j| (sol.q[j] - prev[j]).abs()).fold(0.0, f64::max);
+                let step = (0..JOINTS).map(|j| (sol.q[j] - prev[j]).abs()).fold(0.0, f64::max);
                 // the true curve moves ≤ ~0.006 rad per step; a branch switch would jump ≫ 0.1
                 prop_assert!(step < 0.05, "step {step} at {i}");
                 prop_assert!(angular_distance(&sol.q, &q_true) < 1e-8);

@@ -3,26 +3,45 @@
 //!
 //! Frames are named in transforms: `world_from_base` maps base-frame coordinates to world
 //! coordinates. Units are in names: `_m`, `_mm`, `_px`, `_rad`, `_s`.
+//!
+//! The modules build on each other in one direction: [`pose`] (rigid-transform helpers) ←
+//! [`model`] (the URDF chain and the DH table derived from it) ← [`fk`], [`ik`] ←
+//! [`placement`] (the cell of contract 3 resolved into frames) ← [`path`], [`timing`].
+//!
+//! ```
+//! use ld_kin::{Placement, Side};
+//!
+//! // the built-in cell: two UR5e arms and a 160 × 200 mm canvas
+//! let placement = Placement::default_cell()?;
+//! let arm = placement.arm(Side::Left);
+//! // the pen tip 5 mm above the canvas point (40 mm, 100 mm), in the left arm's half
+//! let world_from_tip = placement.world_from_tip_on_canvas(Side::Left, [40.0, 100.0], 5.0);
+//! // the joint state on the arm's branch nearest to its home, and back through FK
+//! let q = placement.ik_tip(Side::Left, &world_from_tip, &arm.home)?;
+//! let reached = arm.world_from_tip(&q);
+//! assert!((reached.translation.vector - world_from_tip.translation.vector).norm() < 1e-9);
+//! # Ok::<(), ld_kin::KinError>(())
+//! ```
 
-// Joint loops index several parallel `[f64; 6]` arrays at once; indices read best there.
+// Joint loops index several parallel `[f64; JOINTS]` arrays at once; indices read best there.
 #![allow(clippy::needless_range_loop)]
 
 pub mod cell;
 pub mod error;
 pub mod fk;
-pub mod frames;
 pub mod ik;
 pub mod model;
 pub mod path;
 pub mod placement;
+pub mod pose;
 pub mod timing;
 
 pub use cell::Cell;
 pub use error::{IkFailure, KinError, Motion, PathFailure, ReachLimit, Result, Singularity};
-pub use frames::Pose;
-pub use ik::{Branch, DhParams, IkSolution, IkSolutions, IkTolerance};
-pub use model::{JOINTS, JointLimits, Joints, LinkShape, RobotModel, UR5E_URDF};
+pub use ik::{Branch, IkSolution, IkSolutions, IkTolerance};
+pub use model::{DhParams, JOINTS, JointLimits, Joints, LinkShape, RobotModel, UR5E_URDF};
 pub use nalgebra;
 pub use path::{JointPath, PathSample, Phase, StrokeRef};
-pub use placement::{ArmPlacement, Placement, PxToMm, Side};
+pub use placement::{ArmPlacement, PerArm, Placement, PxToMm, Side};
+pub use pose::Pose;
 pub use timing::{LimitUse, TimedPath, TimingLimits, time_path};

@@ -2,12 +2,17 @@
 //! urdf-rs into a kinematic chain, link collision cylinders and joint limits, and the DH
 //! geometry that the closed-form IK needs, *derived from* the parsed chain (not typed in a
 //! second time) and checked against it.
+//!
+//! The model is the bottom of the crate: [`crate::fk`] and [`crate::ik`] are built on it and
+//! it uses neither of them. What its two descriptions of the arm mean — a URDF joint's
+//! transform, the DH table's map from DH frame 0 to DH frame 6 — is defined here.
 
-use nalgebra::{Isometry3, Unit, Vector3};
+use std::f64::consts::PI;
+
+use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3};
 
 use crate::error::{KinError, Result};
-use crate::frames::{Pose, pose_from_xyz_rpy};
-use crate::ik::DhParams;
+use crate::pose::{Pose, pose_from_xyz_rpy};
 
 /// The project's UR5e URDF (written from UR's published DH parameters).
 pub const UR5E_URDF: &str = include_str!("../urdf/ur5e.urdf");
@@ -107,6 +112,96 @@ impl JointLimits {
     }
 }
 
+/// UR-type DH parameters (m). α is fixed to UR's (π/2, 0, 0, π/2, −π/2, 0).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DhParams {
+    /// Base to shoulder height.
+    pub d1: f64,
+    /// Upper arm length (UR convention: negative).
+    pub a2: f64,
+    /// Forearm length (UR convention: negative).
+    pub a3: f64,
+    /// Shoulder-to-wrist lateral offset; also the radius of the shoulder-singularity cylinder.
+    pub d4: f64,
+    /// Wrist 1 to wrist 2 offset.
+    pub d5: f64,
+    /// Wrist 2 to flange offset.
+    pub d6: f64,
+}
+
+impl DhParams {
+    /// UR's link twists α1..α6.
+    pub const ALPHA: [f64; JOINTS] = [PI / 2.0, 0.0, 0.0, PI / 2.0, -PI / 2.0, 0.0];
+
+    /// Finite, with non-zero upper arm and forearm.
+    pub fn is_valid(&self) -> bool {
+        let all = [self.d1, self.a2, self.a3, self.d4, self.d5, self.d6];
+        all.iter().all(|v| v.is_finite()) && self.a2.abs() > 1e-6 && self.a3.abs() > 1e-6
+    }
+
+    /// Longest distance from the shoulder to wrist-1 centre (stretched arm).
+    pub fn max_reach(&self) -> f64 {
+        self.a2.abs() + self.a3.abs()
+    }
+
+    /// Shortest distance from the shoulder to wrist-1 centre (folded arm).
+    pub fn min_reach(&self) -> f64 {
+        (self.a2.abs() - self.a3.abs()).abs()
+    }
+}
+
+/// The standard-DH link transform Rz(θ)·Tz(d)·Tx(a)·Rx(α) as (rotation, translation).
+#[inline]
+pub(crate) fn dh_link(theta: f64, d: f64, a: f64, alpha: f64) -> (Matrix3<f64>, Vector3<f64>) {
+    let (st, ct) = theta.sin_cos();
+    let (sa, ca) = alpha.sin_cos();
+    let r = Matrix3::new(ct, -st * ca, st * sa, st, ct * ca, -ct * sa, 0.0, sa, ca);
+    (r, Vector3::new(a * ct, a * st, d))
+}
+
+/// What the DH table means: the forward map of DH frame 0 to DH frame 6.
+impl DhParams {
+    /// `dh0_from_dh6` for joint angles `q` (standard DH, UR's α).
+    pub fn fk(&self, q: &Joints) -> Pose {
+        let (r, t) = self.fk_matrix(q);
+        Isometry3::from_parts(
+            Translation3::from(t),
+            UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(r)),
+        )
+    }
+
+    /// `dh0_from_dh6` as a rotation matrix and translation.
+    pub fn fk_matrix(&self, q: &Joints) -> (Matrix3<f64>, Vector3<f64>) {
+        let d = [self.d1, 0.0, 0.0, self.d4, self.d5, self.d6];
+        let a = [0.0, self.a2, self.a3, 0.0, 0.0, 0.0];
+        let alpha = DhParams::ALPHA;
+        let mut r = Matrix3::identity();
+        let mut t = Vector3::zeros();
+        for i in 0..JOINTS {
+            let (ri, ti) = dh_link(q[i], d[i], a[i], alpha[i]);
+            t += r * ti;
+            r *= ri;
+        }
+        (r, t)
+    }
+
+    /// Origins of DH frames 0..=6 in DH frame 0 (for plots and checks).
+    pub fn frame_origins(&self, q: &Joints) -> [Vector3<f64>; JOINTS + 1] {
+        let d = [self.d1, 0.0, 0.0, self.d4, self.d5, self.d6];
+        let a = [0.0, self.a2, self.a3, 0.0, 0.0, 0.0];
+        let mut r = Matrix3::identity();
+        let mut t = Vector3::zeros();
+        let mut out = [Vector3::zeros(); JOINTS + 1];
+        for i in 0..JOINTS {
+            let (ri, ti) = dh_link(q[i], d[i], a[i], DhParams::ALPHA[i]);
+            t += r * ti;
+            r *= ri;
+            out[i + 1] = t;
+        }
+        out
+    }
+}
+
 /// The DH geometry of a UR-type arm, as found in a URDF: the DH table and the fixed frames
 /// that tie it to the URDF's root link and tip link.
 #[derive(Debug, Clone, PartialEq)]
@@ -117,6 +212,26 @@ pub struct UrGeometry {
     pub root_from_dh0: Pose,
     /// Pose of the URDF tip link (`tool0`) in DH frame 6.
     pub dh6_from_tool0: Pose,
+}
+
+impl UrGeometry {
+    /// `root_from_tool0` for joint angles `q`, through the DH table.
+    #[inline]
+    pub fn root_from_tool0(&self, q: &Joints) -> Pose {
+        self.root_from_dh0 * self.dh.fk(q) * self.dh6_from_tool0
+    }
+}
+
+/// `root_from_tool0` for joint angles `q`, through the URDF joints of `chain` (root first).
+pub(crate) fn root_from_tool0_through(chain: &[ChainJoint], q: &Joints) -> Pose {
+    let mut pose = Isometry3::identity();
+    for cj in chain {
+        pose *= cj.parent_from_joint;
+        if let Some((axis, j)) = cj.actuated {
+            pose *= UnitQuaternion::from_axis_angle(&axis, q[j]);
+        }
+    }
+    pose
 }
 
 /// A parsed UR-type arm: its chain, links, limits and DH geometry.
@@ -238,17 +353,17 @@ impl RobotModel {
     /// vectors, to 1e-9 m / rad.
     fn verify_dh_against_chain(&self) -> Result<()> {
         let probes: [Joints; 5] = [
-            [0.0; 6],
+            [0.0; JOINTS],
             [0.3, -1.1, 1.4, -0.7, 1.2, 0.4],
             [-2.0, 0.5, -2.2, 2.5, -0.3, -3.0],
             [1.0, 1.0, 1.0, 1.0, 1.0, 1.0],
             [3.0, -2.5, 0.7, -1.9, 2.8, 5.5],
         ];
         for q in &probes {
-            let chain = self.tool0_pose_chain(q);
-            let dh = self.tool0_pose(q);
+            let chain = root_from_tool0_through(&self.chain, q);
+            let dh = self.geometry.root_from_tool0(q);
             let dp = (chain.translation.vector - dh.translation.vector).norm();
-            let dr = crate::frames::rotation_angle_between(&chain.rotation, &dh.rotation);
+            let dr = crate::pose::rotation_angle_between(&chain.rotation, &dh.rotation);
             if !(dp < 1e-9 && dr < 1e-9) {
                 return Err(KinError::Model {
                     element: self.robot.name.clone(),
@@ -569,12 +684,10 @@ fn extract_ur_geometry(chain: &[ChainJoint], links: &[LinkInfo]) -> Result<UrGeo
 
     let frame = |origin: Vector3<f64>, zz: Vector3<f64>| {
         let y = zz.cross(&x);
-        let m = nalgebra::Matrix3::from_columns(&[x, y, zz]);
+        let m = Matrix3::from_columns(&[x, y, zz]);
         Isometry3::from_parts(
             origin.into(),
-            nalgebra::UnitQuaternion::from_rotation_matrix(
-                &nalgebra::Rotation3::from_matrix_unchecked(m),
-            ),
+            UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(m)),
         )
     };
     let root_from_dh0 = frame(o0, z[0]);
@@ -621,12 +734,12 @@ mod tests {
         assert_eq!(m.links()[0].name, "base_link");
         assert_eq!(m.links()[7].name, "tool0");
         let l = m.limits();
-        assert!((l.upper_rad[2] - std::f64::consts::PI).abs() < 1e-12);
+        assert!((l.upper_rad[2] - PI).abs() < 1e-12);
         assert!((l.upper_rad[0] - std::f64::consts::TAU).abs() < 1e-12);
         assert!(
             l.velocity_rad_s
                 .iter()
-                .all(|v| (v - std::f64::consts::PI).abs() < 1e-12)
+                .all(|v| (v - PI).abs() < 1e-12)
         );
         // every moving link has collision geometry
         assert!(m.links()[..7].iter().all(|l| !l.collision.is_empty()));

@@ -11,10 +11,10 @@
 use nalgebra::Translation3;
 
 use crate::error::{IkFailure, KinError, Motion, PathFailure, Result};
-use crate::frames::{Pose, check_finite, check_pose};
 use crate::ik::Branch;
 use crate::model::{JOINTS, Joints};
 use crate::placement::{ArmPlacement, Placement, PxToMm, Side};
+use crate::pose::{Pose, check_finite, check_pose};
 
 /// What a path sample is for; sets its pen-tip speed cap.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -237,7 +237,7 @@ impl<'a> Follower<'a> {
 fn steps(placement: &Placement, from: &Pose, to: &Pose, min: usize) -> usize {
     let res_m = placement.cell().motion.resolution_mm * 1e-3;
     let d = (to.translation.vector - from.translation.vector).norm();
-    let a = crate::frames::rotation_angle_between(&from.rotation, &to.rotation);
+    let a = crate::pose::rotation_angle_between(&from.rotation, &to.rotation);
     let res_rad = (placement.cell().motion.resolution_mm / 10.0).to_radians();
     let n = (d / res_m).max(a / res_rad).ceil();
     // bounded: a move across the cell at 1 mm is ~2000 steps

@@ -3,14 +3,16 @@
 //! check that each arm reaches its half of the canvas (and its rack) with margin.
 
 use std::f64::consts::PI;
+use std::ops::{Index, IndexMut};
 
 use nalgebra::{Point3, Translation3, UnitQuaternion, Vector3};
+use serde::Serialize;
 
 use crate::cell::{ArmConfig, Cell};
 use crate::error::{KinError, ReachLimit, Result};
-use crate::frames::{Pose, check_finite, pose_from_xyz_rpy, rotation_from_z_x, wrap_angle};
 use crate::ik::{Branch, IkTolerance};
-use crate::model::{Joints, RobotModel};
+use crate::model::{JOINTS, Joints, RobotModel};
+use crate::pose::{Pose, check_finite, pose_from_xyz_rpy, rotation_from_z_x, wrap_angle};
 
 /// Which arm.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -41,6 +43,14 @@ impl Side {
         }
     }
 
+    /// The other arm.
+    pub fn other(self) -> Side {
+        match self {
+            Self::Left => Self::Right,
+            Self::Right => Self::Left,
+        }
+    }
+
     /// URDF frame prefix: `left_` or `right_`.
     pub fn prefix(self) -> &'static str {
         match self {
@@ -53,6 +63,85 @@ impl Side {
 impl std::fmt::Display for Side {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(self.name())
+    }
+}
+
+/// One value per arm, indexed by [`Side`]: `per_arm[Side::Left]`. Serialises as
+/// `{"left": …, "right": …}`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize)]
+pub struct PerArm<T> {
+    /// The left arm's.
+    pub left: T,
+    /// The right arm's.
+    pub right: T,
+}
+
+impl<T> PerArm<T> {
+    /// The left and the right arm's values.
+    pub const fn new(left: T, right: T) -> Self {
+        Self { left, right }
+    }
+
+    /// `f(side)` for each arm, left first.
+    pub fn from_fn(mut f: impl FnMut(Side) -> T) -> Self {
+        let left = f(Side::Left);
+        Self {
+            left,
+            right: f(Side::Right),
+        }
+    }
+
+    /// `f(side)` for each arm, left first; the first error stops.
+    pub fn try_from_fn<E>(mut f: impl FnMut(Side) -> Result<T, E>) -> Result<Self, E> {
+        let left = f(Side::Left)?;
+        Ok(Self {
+            left,
+            right: f(Side::Right)?,
+        })
+    }
+
+    /// Each arm's value through `f`.
+    pub fn map<U>(self, mut f: impl FnMut(T) -> U) -> PerArm<U> {
+        let left = f(self.left);
+        PerArm {
+            left,
+            right: f(self.right),
+        }
+    }
+
+    /// References to both values.
+    pub fn as_ref(&self) -> PerArm<&T> {
+        PerArm {
+            left: &self.left,
+            right: &self.right,
+        }
+    }
+
+    /// (side, value), left first.
+    pub fn iter(&self) -> impl Iterator<Item = (Side, &T)> {
+        [(Side::Left, &self.left), (Side::Right, &self.right)].into_iter()
+    }
+}
+
+impl<T> Index<Side> for PerArm<T> {
+    type Output = T;
+
+    #[inline]
+    fn index(&self, side: Side) -> &T {
+        match side {
+            Side::Left => &self.left,
+            Side::Right => &self.right,
+        }
+    }
+}
+
+impl<T> IndexMut<Side> for PerArm<T> {
+    #[inline]
+    fn index_mut(&mut self, side: Side) -> &mut T {
+        match side {
+            Side::Left => &mut self.left,
+            Side::Right => &mut self.right,
+        }
     }
 }
 
@@ -129,7 +218,7 @@ impl ArmPlacement {
 pub struct Placement {
     cell: Cell,
     world_from_canvas: Pose,
-    arms: [ArmPlacement; 2],
+    arms: PerArm<ArmPlacement>,
     tol: IkTolerance,
 }
 
@@ -137,8 +226,8 @@ impl std::fmt::Debug for Placement {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Placement")
             .field("world_from_canvas", &self.world_from_canvas)
-            .field("left_home", &self.arms[0].home)
-            .field("right_home", &self.arms[1].home)
+            .field("left_home", &self.arms.left.home)
+            .field("right_home", &self.arms.right.home)
             .finish_non_exhaustive()
     }
 }
@@ -181,15 +270,18 @@ impl Placement {
                 base_from_world: world_from_base.inverse(),
                 tool0_from_tip,
                 tip_from_tool0: tool0_from_tip.inverse(),
-                home: [0.0; 6],
+                home: [0.0; JOINTS],
                 branch: Branch::new(false, false, false),
                 config: config.clone(),
             })
         };
-        let arms = [
-            make(Side::Left, &cell.arms.left)?,
-            make(Side::Right, &cell.arms.right)?,
-        ];
+        let arms = PerArm::try_from_fn(|side| {
+            let config = match side {
+                Side::Left => &cell.arms.left,
+                Side::Right => &cell.arms.right,
+            };
+            make(side, config)
+        })?;
         let mut placement = Self {
             cell: cell.clone(),
             world_from_canvas,
@@ -213,7 +305,7 @@ impl Placement {
 
     /// One arm.
     pub fn arm(&self, side: Side) -> &ArmPlacement {
-        &self.arms[side.index()]
+        &self.arms[side]
     }
 
     /// Pose of the canvas frame (metres; origin at the corner under the image's bottom-left
@@ -322,7 +414,7 @@ impl Placement {
     /// The joint state putting the pen of `side` at `world_from_tip`, on the arm's branch,
     /// nearest (per joint, ±2π) to `near`.
     pub fn ik_tip(&self, side: Side, world_from_tip: &Pose, near: &Joints) -> Result<Joints> {
-        crate::frames::check_pose(world_from_tip, "pen tip pose")?;
+        crate::pose::check_pose(world_from_tip, "pen tip pose")?;
         check_finite(near, "joint state")?;
         let arm = self.arm(side);
         let q = arm
@@ -349,7 +441,7 @@ impl Placement {
         let [lo, hi] = self.reach_area_mm(side);
         let centre = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1])];
         let tip = self.world_from_tip_on_canvas(side, centre, self.cell.pen.hover_mm);
-        let arm = &self.arms[side.index()];
+        let arm = &self.arms[side];
         let target = arm.base_from_tool0(&tip);
         let azimuth = target
             .translation
@@ -361,7 +453,7 @@ impl Placement {
             .model
             .ik(&target)
             .ok()
-            .and_then(|sols| sols.nearest(&reference, &[1.0; 6], arm.model.limits()));
+            .and_then(|sols| sols.nearest(&reference, &[1.0; JOINTS], arm.model.limits()));
         let Some(sol) = found else {
             // report the branch that comes nearest to reaching it
             let (by_mm, limit) = Branch::ALL
@@ -379,7 +471,7 @@ impl Placement {
                 limit,
             });
         };
-        let arm = &mut self.arms[side.index()];
+        let arm = &mut self.arms[side];
         arm.home = sol.q;
         arm.branch = sol.branch;
         Ok(())

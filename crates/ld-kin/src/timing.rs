@@ -407,8 +407,8 @@ mod tests {
 
     fn limits() -> TimingLimits {
         TimingLimits {
-            velocity_rad_s: [1.5; 6],
-            accel_rad_s2: [2.0; 6],
+            velocity_rad_s: [1.5; JOINTS],
+            accel_rad_s2: [2.0; JOINTS],
             draw_speed_m_s: 0.04,
             travel_speed_m_s: 0.15,
             approach_speed_m_s: 0.01,
@@ -475,7 +475,7 @@ mod tests {
     #[test]
     fn single_segment_and_single_sample() {
         let p = path_of(
-            &[[0.0; 6], [0.1, 0.0, 0.0, 0.0, 0.0, 0.0]],
+            &[[0.0; JOINTS], [0.1, 0.0, 0.0, 0.0, 0.0, 0.0]],
             &[[0.0; 3]; 2],
             Phase::Travel,
         );
@@ -483,9 +483,13 @@ mod tests {
         assert!(t.duration_s() > 0.0);
         let u = t.limit_use(&limits());
         assert!(u.accel <= 1.0 + 1e-9, "{u:?}");
-        let p1 = path_of(&[[0.0; 6]], &[[0.0; 3]], Phase::Travel);
+        let p1 = path_of(&[[0.0; JOINTS]], &[[0.0; 3]], Phase::Travel);
         assert_eq!(time_path(&p1, &limits()).unwrap().duration_s(), 0.0);
-        let p2 = path_of(&[[0.0; 6], [0.0; 6]], &[[0.0; 3]; 2], Phase::Travel);
+        let p2 = path_of(
+            &[[0.0; JOINTS], [0.0; JOINTS]],
+            &[[0.0; 3]; 2],
+            Phase::Travel,
+        );
         assert!(matches!(
             time_path(&p2, &limits()),
             Err(KinError::Timing { .. })
@@ -539,7 +543,7 @@ mod tests {
             for d in &steps {
                 let last = qs[qs.len() - 1];
                 let mut q = last;
-                for j in 0..6 { q[j] += d[j] + 1e-6; }
+                for j in 0..JOINTS { q[j] += d[j] + 1e-6; }
                 qs.push(q);
                 let t = tips[tips.len() - 1];
                 tips.push([t[0] + d[0] * 0.5, t[1] + d[1] * 0.5, t[2]]);
