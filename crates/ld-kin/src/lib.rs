@@ -34,6 +34,8 @@ pub mod model;
 pub mod path;
 pub mod placement;
 pub mod pose;
+#[cfg(feature = "synthetic")]
+pub mod synthetic;
 pub mod timing;
 
 pub use cell::Cell;

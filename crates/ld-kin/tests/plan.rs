@@ -2,57 +2,19 @@
 //! messages a user sees for bad input.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use ld_kin::{Cell, KinError, Placement, Side, StrokeRef, path::Phase};
-
-fn synthetic_strokes(n: usize, seed: u64) -> Vec<Vec<[f64; 2]>> {
-    let mut state = seed;
-    let mut rnd = move || {
-        state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((state >> 11) as f64) / ((1u64 << 53) as f64)
-    };
-    (0..n)
-        .map(|_| {
-            let len = 10 + (rnd() * 31.0) as usize;
-            let mut p = [rnd() * 512.0, rnd() * 512.0];
-            let mut heading = rnd() * std::f64::consts::TAU;
-            let turn = (rnd() - 0.5) * 0.3;
-            let step = 2.0 + rnd() * 2.0;
-            (0..len)
-                .map(|_| {
-                    let here = p;
-                    heading += turn;
-                    p = [
-                        (p[0] + step * heading.cos()).clamp(0.0, 512.0),
-                        (p[1] + step * heading.sin()).clamp(0.0, 512.0),
-                    ];
-                    here
-                })
-                .collect()
-        })
-        .collect()
-}
+use ld_kin::synthetic::{self, CANVAS_PX};
+use ld_kin::{Cell, KinError, Placement, Side, path::Phase};
 
 #[test]
 fn both_arms_draw_a_synthetic_plan_within_limits() {
     let placement = Placement::default_cell().unwrap();
-    let strokes = synthetic_strokes(300, 11);
-    let map = placement.px_to_mm([512.0, 512.0]).unwrap();
+    let strokes = synthetic::strokes(300, 11);
     for side in Side::BOTH {
-        let refs: Vec<StrokeRef<'_>> = strokes
-            .iter()
-            .enumerate()
-            .filter(|(_, s)| placement.side_of_canvas_mm(map.canvas_mm_from_px(s[0])) == side)
-            .map(|(i, s)| StrokeRef {
-                index: i,
-                points_px: s,
-            })
-            .collect();
+        let refs = synthetic::on_side(&placement, &strokes, side);
         assert!(refs.len() > 100, "{side}: {}", refs.len());
         let arm = placement.arm(side);
         let paths = placement
-            .plan_strokes(side, &refs, [512.0, 512.0], &arm.home)
+            .plan_strokes(side, &refs, [CANVAS_PX, CANVAS_PX], &arm.home)
             .unwrap();
         let lim = placement.timing_limits(side);
         let max_step = placement.cell().motion.max_joint_step_rad;
@@ -62,7 +24,7 @@ fn both_arms_draw_a_synthetic_plan_within_limits() {
             // continuity between paths, no jumps, inside limits, pen normal while drawing
             let first = p.first_q().unwrap();
             assert!(
-                (0..6).all(|j| (first[j] - q[j]).abs() < 1e-9),
+                (0..ld_kin::JOINTS).all(|j| (first[j] - q[j]).abs() < 1e-9),
                 "{:?}",
                 p.motion
             );
