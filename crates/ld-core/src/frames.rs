@@ -72,6 +72,15 @@ pub struct Frame {
     pub seeds: Vec<usize>,
 }
 
+/// The (row, column) of the `grid`×`grid` cell of a `width_px`×`height_px` image that pixel
+/// (x, y) falls in; rows run top to bottom, columns left to right.
+pub fn grid_cell(x: u32, y: u32, width_px: usize, height_px: usize, grid: usize) -> (usize, usize) {
+    let grid = grid.max(1);
+    let r = (y as usize * grid / height_px.max(1)).min(grid - 1);
+    let c = (x as usize * grid / width_px.max(1)).min(grid - 1);
+    (r, c)
+}
+
 /// Algorithm 1: the frames of one prediction's seeds, far → near.
 pub fn compute_frames(
     hist: &DepthHistogram,
@@ -88,8 +97,7 @@ pub fn compute_frames(
         by_bin[hist.bin(d)].push(i);
     }
     let cell = |s: &Seed| {
-        let r = (s.y as usize * grid / height_px.max(1)).min(grid - 1);
-        let c = (s.x as usize * grid / width_px.max(1)).min(grid - 1);
+        let (r, c) = grid_cell(s.x, s.y, width_px, height_px, grid);
         (r, c, s.y, s.x)
     };
     by_bin

@@ -8,6 +8,7 @@
 
 pub mod artifacts;
 pub mod atomic;
+pub mod cell_order;
 pub mod color;
 pub mod error;
 pub mod frames;
@@ -30,6 +31,7 @@ pub mod strokes;
 pub mod svg;
 pub mod synthetic;
 
+pub use cell_order::CellOrder;
 pub use error::{CoreError, Result};
 pub use orders::Order;
 pub use palette::ColorSpace;

@@ -2,6 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::cell_order::CellOrder;
 use crate::orders::Order;
 use crate::palette::ColorSpace;
 
@@ -68,6 +69,14 @@ pub struct PlanParams {
     pub interleave_layers: usize,
     /// Draw each depth frame colour by colour (far fewer pen changes; frames unchanged).
     pub group_colors: bool,
+    /// Order inside a grid cell of a frame (layered and interleaved orders): a tour (default)
+    /// or the paper's raster. Left out of the plan when raster, so that raster plans are byte
+    /// for byte what they were before the option; a plan without it was drawn raster.
+    #[serde(
+        default = "CellOrder::unrecorded",
+        skip_serializing_if = "CellOrder::is_raster"
+    )]
+    pub cell_order: CellOrder,
 }
 
 impl Default for PlanParams {
@@ -90,6 +99,7 @@ impl Default for PlanParams {
             grid: crate::frames::DEFAULT_GRID,
             interleave_layers: 2,
             group_colors: false,
+            cell_order: CellOrder::default(),
         }
     }
 }

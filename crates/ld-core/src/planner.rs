@@ -216,7 +216,9 @@ pub fn plan_scene(
     let mut keys: Vec<StrokeKey> = Vec::with_capacity(n);
     let shot_counts = snapshot_counts(n);
     // Strokes are drawn as they are grown only when nothing reorders them afterwards.
-    let layered = params.order == Order::Layered && !params.group_colors;
+    let layered = params.order == Order::Layered
+        && !params.group_colors
+        && !crate::cell_order::reorders(params);
     let mut snapshots = Vec::new();
     let mut frame_index = 0;
     for (rank, (p, pred_frames)) in preds.iter().zip(&frames).enumerate() {
@@ -261,6 +263,7 @@ pub fn plan_scene(
         if params.group_colors {
             group_colors_in_frames(&strokes, &mut perm);
         }
+        crate::cell_order::apply(params, &keys, (w, h), &mut strokes, &mut perm);
         strokes = perm.iter().map(|&i| strokes[i].clone()).collect();
         let identity: Vec<usize> = (0..strokes.len()).collect();
         progress(Stage::Render, 0, 1);

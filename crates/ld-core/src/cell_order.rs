@@ -1,0 +1,494 @@
+//! The drawing order inside one grid cell of a depth frame (issue 15).
+//!
+//! Algorithm 1 sorts a frame's seeds by grid cell and, inside a cell, by pixel (row, column):
+//! the paper's rule ([`CellOrder::Raster`]), which a watcher sees as rows being swept. The
+//! default, [`CellOrder::Tour`], draws a cell's strokes as a tour instead: each next stroke
+//! starts near where the pen left the last one and, other things equal, heads on in the same
+//! direction — nearest neighbour from the pen's position, then 2-opt, over stroke end points,
+//! with a stroke drawn end-to-start where that is shorter.
+//!
+//! Where it happens: the tour needs the strokes' geometry, and a stroke's geometry is known
+//! only once it has been grown on the canvas. So the strokes are grown exactly as before (in
+//! the raster order, which decides where each stops), and the tour then reorders each run of
+//! consecutive strokes of one (frame, cell) — one (frame, cell, colour) with `group_colors` —
+//! of the final order. Frames, cells and the set of strokes are the raster order's; only the
+//! order inside a cell changes, and some strokes are drawn reversed.
+//!
+//! Drawing a stroke reversed: contract 2 gives a stroke as a polyline whose point order is the
+//! drawing direction; strokes grow from their seed in both directions, so neither end is the
+//! "start" of the brush mark. A reversed stroke covers the same path; the renderer's curve
+//! through the points treats the first and last segment slightly differently, so its two ends
+//! may differ by anti-aliasing (sub-pixel) from the unreversed one.
+
+use std::fmt;
+use std::str::FromStr;
+
+use serde::{Deserialize, Serialize};
+
+use crate::frames::grid_cell;
+use crate::orders::{Order, StrokeKey};
+use crate::plan::{PlanParams, Stroke};
+
+/// How the strokes of one grid cell of a frame are ordered.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum CellOrder {
+    /// The paper's rule: by seed pixel (row, column).
+    Raster,
+    /// A tour: nearest neighbour + 2-opt on stroke end points, strokes possibly reversed.
+    #[default]
+    Tour,
+}
+
+impl CellOrder {
+    /// Both, for help texts.
+    pub const ALL: [CellOrder; 2] = [CellOrder::Raster, CellOrder::Tour];
+
+    /// The name as the CLI and the plan spell it.
+    pub fn name(self) -> &'static str {
+        match self {
+            CellOrder::Raster => "raster",
+            CellOrder::Tour => "tour",
+        }
+    }
+
+    /// What a plan that records no cell order used (plans written before the option existed,
+    /// and raster plans, which leave the key out so that they stay byte for byte as before).
+    pub fn unrecorded() -> Self {
+        CellOrder::Raster
+    }
+
+    /// `true` for [`CellOrder::Raster`] (serde's `skip_serializing_if`).
+    pub fn is_raster(&self) -> bool {
+        *self == CellOrder::Raster
+    }
+}
+
+impl fmt::Display for CellOrder {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for CellOrder {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        CellOrder::ALL
+            .into_iter()
+            .find(|o| o.name() == s)
+            .ok_or_else(|| format!("unknown cell order '{s}' (expected raster or tour)"))
+    }
+}
+
+/// Weight of a full turn-around between consecutive strokes, in stroke widths of pen-up
+/// travel: continuing straight on costs nothing extra, a U-turn as much as this much travel.
+pub const TURN_WEIGHT_WIDTHS: f32 = 0.5;
+
+/// Passes of 2-opt at most (each pass tries every segment reversal once).
+const MAX_PASSES: usize = 64;
+
+/// One stroke as the tour sees it: its end points and the unit directions of travel there.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TourStroke {
+    pub start: [f32; 2],
+    pub end: [f32; 2],
+    /// Direction of travel leaving `start` (zero for a dot).
+    pub start_dir: [f32; 2],
+    /// Direction of travel arriving at `end` (zero for a dot).
+    pub end_dir: [f32; 2],
+}
+
+fn unit(from: [f32; 2], to: [f32; 2]) -> [f32; 2] {
+    let (dx, dy) = (to[0] - from[0], to[1] - from[1]);
+    let n = (dx * dx + dy * dy).sqrt();
+    if n > 1e-6 {
+        [dx / n, dy / n]
+    } else {
+        [0.0, 0.0]
+    }
+}
+
+impl TourStroke {
+    /// From a stroke's polyline (at least one point).
+    pub fn from_points(points: &[[f32; 2]]) -> Self {
+        let (Some(&first), Some(&last)) = (points.first(), points.last()) else {
+            return Self {
+                start: [0.0; 2],
+                end: [0.0; 2],
+                start_dir: [0.0; 2],
+                end_dir: [0.0; 2],
+            };
+        };
+        let n = points.len();
+        let (start_dir, end_dir) = if n >= 2 {
+            (unit(first, points[1]), unit(points[n - 2], last))
+        } else {
+            ([0.0; 2], [0.0; 2])
+        };
+        Self {
+            start: first,
+            end: last,
+            start_dir,
+            end_dir,
+        }
+    }
+
+    /// The same stroke drawn the other way.
+    pub fn reversed(self) -> Self {
+        Self {
+            start: self.end,
+            end: self.start,
+            start_dir: [-self.end_dir[0], -self.end_dir[1]],
+            end_dir: [-self.start_dir[0], -self.start_dir[1]],
+        }
+    }
+
+    fn oriented(self, reversed: bool) -> Self {
+        if reversed { self.reversed() } else { self }
+    }
+}
+
+/// One stroke of a tour: which, and whether it is drawn end-to-start.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Visit {
+    /// Index into the tour's stroke list.
+    pub stroke: usize,
+    pub reversed: bool,
+}
+
+fn dist(a: [f32; 2], b: [f32; 2]) -> f64 {
+    f64::from((a[0] - b[0]).hypot(a[1] - b[1]))
+}
+
+/// Pen-up travel (px) of drawing `visits` in order, starting with the pen at `entry` (no
+/// first leg without one).
+pub fn travel_px(strokes: &[TourStroke], visits: &[Visit], entry: Option<[f32; 2]>) -> f64 {
+    let mut pen = entry;
+    let mut total = 0.0;
+    for v in visits {
+        let s = strokes[v.stroke].oriented(v.reversed);
+        if let Some(p) = pen {
+            total += dist(p, s.start);
+        }
+        pen = Some(s.end);
+    }
+    total
+}
+
+/// The tour's cost of going from `a` (drawn) to `b`: pen-up travel plus the turn penalty.
+/// It is symmetric under reversal, cost(a→b) = cost(b reversed → a reversed), which is what
+/// lets 2-opt score a segment reversal from its two boundary edges alone.
+fn link_cost(a: &TourStroke, b: &TourStroke, turn_px: f32) -> f64 {
+    let d = dist(a.end, b.start);
+    let cos = a.end_dir[0] * b.start_dir[0] + a.end_dir[1] * b.start_dir[1];
+    d + f64::from(turn_px * (1.0 - cos) * 0.5)
+}
+
+struct Tour<'a> {
+    strokes: &'a [TourStroke],
+    entry: Option<[f32; 2]>,
+    turn_px: f32,
+}
+
+impl Tour<'_> {
+    fn at(&self, v: Visit) -> TourStroke {
+        self.strokes[v.stroke].oriented(v.reversed)
+    }
+
+    /// Cost of the edge into `v` from the visit before it (or from the entry point).
+    fn edge(&self, prev: Option<Visit>, v: Visit) -> f64 {
+        match prev {
+            Some(p) => link_cost(&self.at(p), &self.at(v), self.turn_px),
+            None => self.entry.map_or(0.0, |e| dist(e, self.at(v).start)),
+        }
+    }
+
+    fn cost(&self, visits: &[Visit]) -> f64 {
+        let mut prev = None;
+        let mut total = 0.0;
+        for &v in visits {
+            total += self.edge(prev, v);
+            prev = Some(v);
+        }
+        total
+    }
+
+    /// Greedy: from the pen, always the nearest stroke end (either end of any stroke left).
+    fn nearest_neighbour(&self, first: Visit) -> Vec<Visit> {
+        let n = self.strokes.len();
+        let mut left: Vec<usize> = (0..n).filter(|&i| i != first.stroke).collect();
+        let mut out = Vec::with_capacity(n);
+        out.push(first);
+        while !left.is_empty() {
+            let prev = out.last().copied();
+            let mut best = (f64::INFINITY, 0, false);
+            for (k, &i) in left.iter().enumerate() {
+                for reversed in [false, true] {
+                    let c = self.edge(
+                        prev,
+                        Visit {
+                            stroke: i,
+                            reversed,
+                        },
+                    );
+                    if c < best.0 {
+                        best = (c, k, reversed);
+                    }
+                }
+            }
+            let i = left.swap_remove(best.1);
+            out.push(Visit {
+                stroke: i,
+                reversed: best.2,
+            });
+        }
+        out
+    }
+
+    /// 2-opt on an open path with a fixed start: reverse `visits[i..=j]` (and flip each of its
+    /// strokes) while that lowers the cost; `i == j` flips a single stroke.
+    fn two_opt(&self, visits: &mut [Visit]) {
+        let n = visits.len();
+        for _ in 0..MAX_PASSES {
+            let mut improved = false;
+            for i in 0..n {
+                for j in i..n {
+                    let prev = i.checked_sub(1).map(|k| visits[k]);
+                    let next = visits.get(j + 1).copied();
+                    let flip = |v: Visit| Visit {
+                        stroke: v.stroke,
+                        reversed: !v.reversed,
+                    };
+                    let (vi, vj) = (visits[i], visits[j]);
+                    let before = self.edge(prev, vi) + next.map_or(0.0, |x| self.edge(Some(vj), x));
+                    let after = self.edge(prev, flip(vj))
+                        + next.map_or(0.0, |x| self.edge(Some(flip(vi)), x));
+                    if after + 1e-9 < before {
+                        visits[i..=j].reverse();
+                        for v in &mut visits[i..=j] {
+                            v.reversed = !v.reversed;
+                        }
+                        improved = true;
+                    }
+                }
+            }
+            if !improved {
+                break;
+            }
+        }
+    }
+}
+
+/// The tour of one cell's strokes, given in raster order, with the pen starting at `entry`
+/// (the end of the stroke drawn before; `None` for the first stroke of a plan). `width_px`
+/// scales the turn penalty ([`TURN_WEIGHT_WIDTHS`]).
+///
+/// Guarantee: the tour's pen-up travel ([`travel_px`]) is never longer than the raster
+/// order's (the raster order itself is returned when no tour found is shorter).
+pub fn tour(strokes: &[TourStroke], entry: Option<[f32; 2]>, width_px: f32) -> Vec<Visit> {
+    let raster: Vec<Visit> = (0..strokes.len())
+        .map(|stroke| Visit {
+            stroke,
+            reversed: false,
+        })
+        .collect();
+    if strokes.len() < 2 && entry.is_none() {
+        return raster;
+    }
+    let t = Tour {
+        strokes,
+        entry,
+        turn_px: TURN_WEIGHT_WIDTHS * width_px.max(0.0),
+    };
+    let first = match entry {
+        // From the pen: the nearest stroke end.
+        Some(_) => {
+            let mut best = (f64::INFINITY, raster[0]);
+            for &v in &raster {
+                for reversed in [false, true] {
+                    let c = t.edge(None, Visit { reversed, ..v });
+                    if c < best.0 {
+                        best = (c, Visit { reversed, ..v });
+                    }
+                }
+            }
+            best.1
+        }
+        // No pen yet: where the raster order starts.
+        None => raster[0],
+    };
+    let mut greedy = t.nearest_neighbour(first);
+    t.two_opt(&mut greedy);
+    let mut from_raster = raster.clone();
+    t.two_opt(&mut from_raster);
+    let best = if t.cost(&greedy) <= t.cost(&from_raster) {
+        greedy
+    } else {
+        from_raster
+    };
+    if travel_px(strokes, &best, entry) <= travel_px(strokes, &raster, entry) {
+        best
+    } else {
+        raster
+    }
+}
+
+/// `true` when `params` ask for a cell order that reorders the strokes after they are grown:
+/// a tour, for the orders that keep frames and cells (layered, interleaved).
+pub fn reorders(params: &PlanParams) -> bool {
+    params.cell_order == CellOrder::Tour
+        && matches!(params.order, Order::Layered | Order::Interleaved)
+}
+
+/// Applies the cell order of `params` to a drawing order (`order`: indices into `strokes`,
+/// which are in layered order with their `keys`): each maximal run of consecutive strokes of
+/// one (frame, grid cell) — and one colour, with `group_colors` — becomes a [`tour`] entered
+/// from the end of the stroke before it; strokes the tour draws end-to-start get their points
+/// reversed. Does nothing unless [`reorders`].
+pub fn apply(
+    params: &PlanParams,
+    keys: &[StrokeKey],
+    canvas_px: (usize, usize),
+    strokes: &mut [Stroke],
+    order: &mut [usize],
+) {
+    if !reorders(params) {
+        return;
+    }
+    let run_keys: Vec<_> = strokes
+        .iter()
+        .zip(keys)
+        .map(|(s, k)| {
+            let (x, y) = k.seed;
+            (
+                s.frame,
+                grid_cell(x, y, canvas_px.0, canvas_px.1, params.grid),
+                if params.group_colors { s.color } else { 0 },
+            )
+        })
+        .collect();
+    let run_key = |i: usize| run_keys[i];
+    let mut start = 0;
+    while start < order.len() {
+        let key = run_key(order[start]);
+        let end = start
+            + order[start..]
+                .iter()
+                .take_while(|&&i| run_key(i) == key)
+                .count();
+        let entry = start
+            .checked_sub(1)
+            .and_then(|k| strokes[order[k]].points.last().copied());
+        let run: Vec<usize> = order[start..end].to_vec();
+        let geometry: Vec<TourStroke> = run
+            .iter()
+            .map(|&i| TourStroke::from_points(&strokes[i].points))
+            .collect();
+        for (slot, v) in order[start..end]
+            .iter_mut()
+            .zip(tour(&geometry, entry, params.width_px))
+        {
+            *slot = run[v.stroke];
+            if v.reversed {
+                strokes[run[v.stroke]].points.reverse();
+            }
+        }
+        start = end;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn seg(x0: f32, y0: f32, x1: f32, y1: f32) -> TourStroke {
+        TourStroke::from_points(&[[x0, y0], [x1, y1]])
+    }
+
+    fn is_perm(v: &[Visit], n: usize) -> bool {
+        let mut s: Vec<usize> = v.iter().map(|v| v.stroke).collect();
+        s.sort_unstable();
+        s == (0..n).collect::<Vec<_>>()
+    }
+
+    #[test]
+    fn a_row_of_strokes_is_drawn_along_the_row_not_back_and_forth() {
+        // Raster order visits a left column then a right column, row by row (a sweep). The
+        // tour walks down one column and back up the other.
+        let strokes: Vec<TourStroke> = (0..6)
+            .map(|k| {
+                let (col, row) = (k % 2, k / 2);
+                let x = 10.0 + 40.0 * col as f32;
+                let y = 10.0 + 10.0 * row as f32;
+                seg(x, y, x + 8.0, y)
+            })
+            .collect();
+        let raster: Vec<Visit> = (0..6)
+            .map(|stroke| Visit {
+                stroke,
+                reversed: false,
+            })
+            .collect();
+        let t = tour(&strokes, None, 6.0);
+        assert!(is_perm(&t, 6));
+        let (tt, rt) = (
+            travel_px(&strokes, &t, None),
+            travel_px(&strokes, &raster, None),
+        );
+        assert!(tt < 0.5 * rt, "tour {tt} px vs raster {rt} px: {t:?}");
+    }
+
+    #[test]
+    fn a_stroke_is_drawn_reversed_when_its_far_end_is_nearer() {
+        // The pen stops at x = 10; the next stroke runs from x = 50 back to x = 12.
+        let strokes = vec![seg(0.0, 0.0, 10.0, 0.0), seg(50.0, 0.0, 12.0, 0.0)];
+        let t = tour(&strokes, None, 6.0);
+        assert_eq!(
+            t,
+            vec![
+                Visit {
+                    stroke: 0,
+                    reversed: false
+                },
+                Visit {
+                    stroke: 1,
+                    reversed: true
+                }
+            ]
+        );
+        assert!((travel_px(&strokes, &t, None) - 2.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn names_round_trip_and_the_default_is_the_tour() {
+        for o in CellOrder::ALL {
+            assert_eq!(o.name().parse::<CellOrder>(), Ok(o));
+        }
+        assert!("spiral".parse::<CellOrder>().is_err());
+        assert_eq!(CellOrder::default(), CellOrder::Tour);
+    }
+
+    fn arb_cell() -> impl Strategy<Value = (Vec<TourStroke>, Option<[f32; 2]>)> {
+        let stroke = (0.0f32..100.0, 0.0f32..100.0, 0.0f32..6.3, 0.0f32..40.0)
+            .prop_map(|(x, y, a, len)| seg(x, y, x + len * a.cos(), y + len * a.sin()));
+        (
+            proptest::collection::vec(stroke, 1..40),
+            proptest::option::of((0.0f32..100.0, 0.0f32..100.0).prop_map(|(x, y)| [x, y])),
+        )
+    }
+
+    proptest! {
+        #[test]
+        fn the_tour_never_travels_further_than_raster((strokes, entry) in arb_cell()) {
+            // Raster order: by start point (row, then column), as the seeds are sorted.
+            let mut strokes = strokes;
+            strokes.sort_by(|a, b| a.start[1].total_cmp(&b.start[1]).then(a.start[0].total_cmp(&b.start[0])));
+            let raster: Vec<Visit> = (0..strokes.len()).map(|stroke| Visit { stroke, reversed: false }).collect();
+            let t = tour(&strokes, entry, 6.0);
+            prop_assert!(is_perm(&t, strokes.len()));
+            let (tt, rt) = (travel_px(&strokes, &t, entry), travel_px(&strokes, &raster, entry));
+            prop_assert!(tt <= rt + 1e-9, "tour {} > raster {}", tt, rt);
+        }
+    }
+}
