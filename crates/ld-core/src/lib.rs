@@ -11,6 +11,7 @@ pub mod atomic;
 pub mod cell_order;
 pub mod color;
 pub mod error;
+pub mod evaluation;
 pub mod frames;
 pub mod gcode;
 pub mod metrics;

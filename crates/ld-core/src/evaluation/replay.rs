@@ -1,0 +1,155 @@
+//! Replaying a plan once, in order: the painted canvas and, per pixel, how many strokes cover
+//! it, with a callback at each checkpoint — every partial canvas from one pass.
+//!
+//! A pixel counts as covered by a stroke when the stroke's anti-aliased coverage there is at
+//! least one half (the stroke drawn alone in black on white leaves it at 127 or darker).
+
+use crate::error::Result;
+use crate::plan::Stroke;
+use crate::render::{Canvas, RgbImage};
+
+/// What the pass leaves besides the checkpoints.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ReplaySummary {
+    /// Most strokes covering any one pixel.
+    pub overdraw_max: u32,
+}
+
+/// A partial canvas at a checkpoint, as handed to the callback.
+#[derive(Debug)]
+pub struct Checkpoint<'a> {
+    /// Strokes drawn so far.
+    pub strokes: usize,
+    /// The painting so far.
+    pub image: &'a RgbImage,
+    /// Strokes covering each pixel so far (row-major, canvas-sized).
+    pub coverage: &'a [u32],
+}
+
+/// Adds one to `coverage` at every pixel `stroke` covers (see the module doc).
+pub fn add_coverage(stroke: &Stroke, width_px: usize, height_px: usize, coverage: &mut [u32]) {
+    let pad = stroke.width_px / 2.0 + 2.0;
+    let (mut lo, mut hi) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
+    for p in &stroke.points {
+        for k in 0..2 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    let x0 = (lo[0] - pad).floor().max(0.0) as usize;
+    let y0 = (lo[1] - pad).floor().max(0.0) as usize;
+    let x1 = ((hi[0] + pad).ceil().max(0.0) as usize).min(width_px);
+    let y1 = ((hi[1] + pad).ceil().max(0.0) as usize).min(height_px);
+    if x1 <= x0 || y1 <= y0 {
+        return;
+    }
+    // The stroke alone, in black, on a white patch of its bounding box (an integer shift
+    // rasterises exactly as on the full canvas).
+    let Ok(mut patch) = Canvas::new(x1 - x0, y1 - y0) else {
+        return;
+    };
+    let shifted = Stroke {
+        points: stroke
+            .points
+            .iter()
+            .map(|p| [p[0] - x0 as f32, p[1] - y0 as f32])
+            .collect(),
+        rgb: [0, 0, 0],
+        ..stroke.clone()
+    };
+    patch.draw(&shifted);
+    for y in 0..y1 - y0 {
+        let row = &mut coverage[(y + y0) * width_px + x0..(y + y0) * width_px + x1];
+        for (x, c) in row.iter_mut().enumerate() {
+            if patch.rgb(x, y)[0] < 128 {
+                *c += 1;
+            }
+        }
+    }
+}
+
+/// Draws `strokes` in order on a white canvas, calling `at` after each count in `counts`
+/// (ascending; counts beyond the plan are ignored).
+pub fn replay(
+    strokes: &[Stroke],
+    width_px: usize,
+    height_px: usize,
+    counts: &[usize],
+    mut at: impl FnMut(Checkpoint<'_>),
+) -> Result<ReplaySummary> {
+    let mut canvas = Canvas::new(width_px, height_px)?;
+    let mut coverage = vec![0u32; width_px * height_px];
+    let mut next = counts.iter().copied().peekable();
+    let mut snapshot = |done: usize, canvas: &Canvas, coverage: &[u32]| {
+        let image = canvas.to_rgb();
+        at(Checkpoint {
+            strokes: done,
+            image: &image,
+            coverage,
+        });
+    };
+    while next.peek() == Some(&0) {
+        snapshot(0, &canvas, &coverage);
+        next.next();
+    }
+    for (k, s) in strokes.iter().enumerate() {
+        canvas.draw(s);
+        add_coverage(s, width_px, height_px, &mut coverage);
+        let done = k + 1;
+        let mut shot = false;
+        while next.peek() == Some(&done) {
+            next.next();
+            shot = true;
+        }
+        if shot {
+            snapshot(done, &canvas, &coverage);
+        }
+    }
+    Ok(ReplaySummary {
+        overdraw_max: coverage.iter().copied().max().unwrap_or(0),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::evaluation::test_support::line;
+
+    #[test]
+    fn coverage_is_the_stroke_footprint_and_counts_overlaps() {
+        let (w, h) = (40, 20);
+        let mut cov = vec![0u32; w * h];
+        // A horizontal bar 4 px wide from x = 10 to 30 at y = 10: rows 8..12.
+        let s = line(vec![[10.0, 10.0], [30.0, 10.0]], 4.0);
+        add_coverage(&s, w, h, &mut cov);
+        assert_eq!(cov[10 * w + 20], 1);
+        assert_eq!(cov[8 * w + 20], 1);
+        assert_eq!(cov[11 * w + 20], 1);
+        assert_eq!(cov[12 * w + 20], 0);
+        assert_eq!(cov[7 * w + 20], 0);
+        assert_eq!(cov[10 * w + 35], 0);
+        add_coverage(&s, w, h, &mut cov);
+        assert_eq!(cov[10 * w + 20], 2);
+        // Off the canvas: nothing, and no panic.
+        add_coverage(&line(vec![[-50.0, -50.0]], 4.0), w, h, &mut cov);
+    }
+
+    #[test]
+    fn checkpoints_see_the_canvas_so_far() {
+        let strokes: Vec<Stroke> = (0..4)
+            .map(|i| line(vec![[5.0 + 8.0 * i as f32, 5.0]], 4.0))
+            .collect();
+        let mut seen = Vec::new();
+        let sum = replay(&strokes, 40, 10, &[0, 2, 4, 9], |c| {
+            let painted = c.coverage.iter().filter(|&&v| v > 0).count();
+            seen.push((c.strokes, painted, c.image.data.iter().any(|&v| v != 255)));
+        })
+        .unwrap();
+        assert_eq!(seen.len(), 3);
+        assert_eq!((seen[0].0, seen[0].1, seen[0].2), (0, 0, false));
+        assert_eq!(seen[1].0, 2);
+        assert_eq!(seen[2].0, 4);
+        assert_eq!(seen[2].1, 2 * seen[1].1);
+        assert_eq!(sum.overdraw_max, 1);
+    }
+}
