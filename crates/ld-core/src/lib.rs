@@ -10,6 +10,7 @@ pub mod artifacts;
 pub mod atomic;
 pub mod cell_order;
 pub mod color;
+pub mod comparison;
 pub mod error;
 pub mod evaluation;
 pub mod frames;
