@@ -8,8 +8,11 @@
 
 pub mod artifacts;
 pub mod atomic;
+pub mod cell_order;
 pub mod color;
+pub mod comparison;
 pub mod error;
+pub mod evaluation;
 pub mod frames;
 pub mod gcode;
 pub mod metrics;
@@ -30,6 +33,7 @@ pub mod strokes;
 pub mod svg;
 pub mod synthetic;
 
+pub use cell_order::CellOrder;
 pub use error::{CoreError, Result};
 pub use orders::Order;
 pub use palette::ColorSpace;
