@@ -13,6 +13,7 @@ pub mod error;
 pub mod frames;
 pub mod gcode;
 pub mod metrics;
+mod named;
 pub mod orders;
 pub mod palette;
 pub mod plan;

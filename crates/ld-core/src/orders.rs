@@ -5,16 +5,10 @@
 //! the time they are grown); every other order is a permutation of those same strokes, so the
 //! orders can be compared stroke for stroke.
 
-use std::fmt;
-use std::str::FromStr;
-
-use serde::{Deserialize, Serialize};
-
 use crate::rng::Rng;
 
 /// A drawing order.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Order {
     /// Algorithm 2: things by weight, then stuff; inside each, depth frames far → near.
     #[default]
@@ -52,27 +46,7 @@ impl Order {
     }
 }
 
-impl fmt::Display for Order {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl FromStr for Order {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Order::ALL
-            .into_iter()
-            .find(|o| o.name() == s)
-            .ok_or_else(|| {
-                let names: Vec<&str> = Order::ALL.iter().map(|o| o.name()).collect();
-                format!(
-                    "unknown order '{s}' (expected one of: {})",
-                    names.join(", ")
-                )
-            })
-    }
-}
+crate::named::named_enum!(Order, "order");
 
 /// What an order needs to know of each stroke (in layered order).
 #[derive(Debug, Clone, Copy)]

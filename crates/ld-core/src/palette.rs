@@ -1,19 +1,46 @@
 //! Step 1 of the method: the palette. k-means (k-means++ initialisation, seeded) over the
 //! image's colours in RGB (the paper's choice) or CIELAB; every stroke colour snaps to it.
 
-use serde::{Deserialize, Serialize};
-
 use crate::color::{Lab, dist2, image_to_lab, rgb_f32, rgb_to_lab, rgb_u8};
 use crate::error::{CoreError, Result};
 use crate::rng::Rng;
 
 /// The space in which colours are clustered and snapped.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "lowercase")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum ColorSpace {
     #[default]
     Rgb,
     Lab,
+}
+
+impl ColorSpace {
+    /// Every colour space, for help texts and the bindings.
+    pub const ALL: [ColorSpace; 2] = [ColorSpace::Rgb, ColorSpace::Lab];
+
+    /// The colour space's name as the CLI and the plan spell it.
+    pub fn name(self) -> &'static str {
+        match self {
+            ColorSpace::Rgb => "rgb",
+            ColorSpace::Lab => "lab",
+        }
+    }
+}
+
+crate::named::named_enum!(ColorSpace, "colour space");
+
+/// Most colours a palette may have (k).
+pub const MAX_COLORS: usize = 256;
+
+/// The rule on the palette size k: 1..=[`MAX_COLORS`].
+pub fn check_palette_size(k: usize) -> Result<()> {
+    if (1..=MAX_COLORS).contains(&k) {
+        Ok(())
+    } else {
+        Err(CoreError::param(
+            "k",
+            format!("must be in 1..={MAX_COLORS}, got {k}"),
+        ))
+    }
 }
 
 /// Most pixels k-means looks at; larger images are sampled on a regular stride.
@@ -41,12 +68,7 @@ impl Palette {
 
     /// k-means over the pixels of an RGB image (3 bytes a pixel).
     pub fn kmeans(rgb: &[u8], k: usize, space: ColorSpace, seed: u64) -> Result<Self> {
-        if k == 0 || k > 256 {
-            return Err(CoreError::param(
-                "k",
-                format!("must be in 1..=256, got {k}"),
-            ));
-        }
+        check_palette_size(k)?;
         let n = rgb.len() / 3;
         if n == 0 {
             return Err(CoreError::param("k", "the image has no pixels"));

@@ -10,8 +10,7 @@ use crate::plan::Plan;
 use crate::plotter::{PaperFit, hex};
 
 /// How strokes are grouped into layers.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum SvgLayers {
     /// One layer per pen colour, in order of first use; inside a layer, drawing order. Fewest
     /// pen changes; colours no longer interleave in time.
@@ -21,6 +20,21 @@ pub enum SvgLayers {
     /// layer after a pen swap named with AxiDraw's `!` so the plot pauses for the swap.
     Exact,
 }
+
+impl SvgLayers {
+    /// Every layout, for help texts and the bindings.
+    pub const ALL: [SvgLayers; 2] = [SvgLayers::ByColor, SvgLayers::Exact];
+
+    /// The layout's name as the CLI and the bindings spell it (their `pen_order`).
+    pub fn name(self) -> &'static str {
+        match self {
+            SvgLayers::ByColor => "by-color",
+            SvgLayers::Exact => "exact",
+        }
+    }
+}
+
+crate::named::named_enum!(SvgLayers, "pen order");
 
 /// What an SVG export holds.
 #[derive(Debug, Clone, PartialEq, Serialize)]
