@@ -1,9 +1,11 @@
-//! The plan (DESIGN.md contract 2, version 1): the ordered strokes and what produced them.
+//! The plan (contract 2, version 1; see ARCHITECTURE.md): the ordered strokes and what
+//! produced them, and the planner's parameters with their ranges.
 
 use serde::{Deserialize, Serialize};
 
+use crate::error::CoreError;
 use crate::orders::Order;
-use crate::palette::ColorSpace;
+use crate::palette::{ColorSpace, check_palette_size};
 
 /// Version of contract 2 this crate writes and reads.
 pub const PLAN_VERSION: u32 = 1;
@@ -39,8 +41,12 @@ impl Stroke {
 }
 
 /// Every parameter of the planner, recorded in the plan.
+///
+/// Deserialising fills the fields not given from [`PlanParams::default`] and refuses unknown
+/// fields, so a misspelt parameter (in a plan file, or a keyword of the Python `plan()`) is
+/// an error rather than a silently ignored value. Ranges are checked by [`PlanParams::validate`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct PlanParams {
     /// Number of strokes N.
     pub n: usize,
@@ -91,6 +97,106 @@ impl Default for PlanParams {
             interleave_layers: 2,
             group_colors: false,
         }
+    }
+}
+
+/// Largest blur sigmas and SLIC compactness accepted.
+const MAX_SIGMA: f32 = 1000.0;
+/// Most depth bins, grid cells per side and SLIC iterations accepted.
+const MAX_DEPTH_BINS: usize = 1000;
+const MAX_GRID: usize = 100;
+const MAX_SLIC_ITERATIONS: usize = 100;
+
+impl PlanParams {
+    /// Checks every range rule of the parameters that does not depend on the scene; the
+    /// error names the first parameter out of its range.
+    pub fn validate(&self) -> crate::Result<()> {
+        self.check(None)
+    }
+
+    /// [`validate`](Self::validate) plus the rules that depend on the scene: N strokes need
+    /// at least N pixels.
+    pub fn validate_for(&self, pixel_count: usize) -> crate::Result<()> {
+        self.check(Some(pixel_count))
+    }
+
+    fn check(&self, pixel_count: Option<usize>) -> crate::Result<()> {
+        if self.n == 0 {
+            return Err(CoreError::param("n", "must be at least 1"));
+        }
+        if let Some(pixels) = pixel_count.filter(|&p| self.n > p) {
+            return Err(CoreError::param(
+                "n",
+                format!(
+                    "{} is more strokes than the image has pixels ({pixels})",
+                    self.n
+                ),
+            ));
+        }
+        if let Some(k) = self.k {
+            check_palette_size(k)?;
+        }
+        let positive = |name: &'static str, v: f32| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(CoreError::param(
+                    name,
+                    format!("must be a positive number, got {v}"),
+                ))
+            }
+        };
+        positive("width_px", self.width_px)?;
+        positive("max_length_px", self.max_length_px)?;
+        if !(self.min_length_px.is_finite()
+            && self.min_length_px >= 0.0
+            && self.min_length_px <= self.max_length_px)
+        {
+            return Err(CoreError::param(
+                "min_length_px",
+                format!("must be in [0, max_length_px], got {}", self.min_length_px),
+            ));
+        }
+        if !(0.0..=1.0).contains(&self.curvature) {
+            return Err(CoreError::param(
+                "curvature",
+                format!("must be in [0, 1], got {}", self.curvature),
+            ));
+        }
+        for (name, v) in [
+            ("blur_sigma_px", self.blur_sigma_px),
+            ("gradient_sigma_px", self.gradient_sigma_px),
+            ("slic_compactness", self.slic_compactness),
+        ] {
+            if !(v.is_finite() && (0.0..=MAX_SIGMA).contains(&v)) {
+                return Err(CoreError::param(
+                    name,
+                    format!("must be in [0, {MAX_SIGMA}], got {v}"),
+                ));
+            }
+        }
+        if !(1..=MAX_DEPTH_BINS).contains(&self.depth_bins) {
+            return Err(CoreError::param(
+                "depth_bins",
+                format!("must be in 1..={MAX_DEPTH_BINS}, got {}", self.depth_bins),
+            ));
+        }
+        if !(1..=MAX_GRID).contains(&self.grid) {
+            return Err(CoreError::param(
+                "grid",
+                format!("must be in 1..={MAX_GRID}, got {}", self.grid),
+            ));
+        }
+        if self.slic_iterations > MAX_SLIC_ITERATIONS {
+            return Err(CoreError::param(
+                "slic_iterations",
+                format!(
+                    "must be at most {MAX_SLIC_ITERATIONS}, got {}",
+                    self.slic_iterations
+                ),
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -181,5 +287,96 @@ impl Plan {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn with(change: impl FnOnce(&mut PlanParams)) -> PlanParams {
+        let mut p = PlanParams::default();
+        change(&mut p);
+        p
+    }
+
+    #[test]
+    fn the_defaults_are_valid_and_each_range_names_its_parameter() {
+        PlanParams::default().validate().unwrap();
+        let cases: Vec<(PlanParams, &str)> = vec![
+            (with(|p| p.n = 0), "n"),
+            (with(|p| p.k = Some(0)), "k"),
+            (with(|p| p.k = Some(257)), "k"),
+            (with(|p| p.width_px = f32::NAN), "width_px"),
+            (with(|p| p.max_length_px = 0.0), "max_length_px"),
+            (with(|p| p.min_length_px = 65.0), "min_length_px"),
+            (with(|p| p.curvature = -0.1), "curvature"),
+            (with(|p| p.blur_sigma_px = 1000.5), "blur_sigma_px"),
+            (with(|p| p.gradient_sigma_px = -1.0), "gradient_sigma_px"),
+            (
+                with(|p| p.slic_compactness = f32::INFINITY),
+                "slic_compactness",
+            ),
+            (with(|p| p.depth_bins = 1001), "depth_bins"),
+            (with(|p| p.grid = 0), "grid"),
+            (with(|p| p.grid = 101), "grid"),
+            (with(|p| p.slic_iterations = 101), "slic_iterations"),
+        ];
+        for (p, name) in cases {
+            match p.validate() {
+                Err(CoreError::InvalidParameter { name: got, .. }) => assert_eq!(got, name),
+                other => panic!("{name}: expected an invalid parameter, got {other:?}"),
+            }
+        }
+        // The edges of each range are inside it.
+        with(|p| {
+            p.k = Some(256);
+            p.curvature = 0.0;
+            p.min_length_px = p.max_length_px;
+            p.blur_sigma_px = 1000.0;
+            p.depth_bins = 1000;
+            p.grid = 100;
+            p.slic_iterations = 100;
+        })
+        .validate()
+        .unwrap();
+    }
+
+    #[test]
+    fn n_is_checked_against_the_scene_only_when_it_is_known() {
+        let p = with(|p| p.n = 101);
+        p.validate().unwrap();
+        p.validate_for(101).unwrap();
+        let msg = p.validate_for(100).unwrap_err().to_string();
+        assert!(
+            msg.contains("more strokes than the image has pixels"),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn deserialising_fills_defaults_and_refuses_unknown_fields() {
+        let p: PlanParams =
+            serde_json::from_str(r#"{"n": 50, "order": "coarse-to-fine", "color_space": "lab"}"#)
+                .unwrap();
+        assert_eq!(
+            p,
+            with(|p| {
+                p.n = 50;
+                p.order = Order::CoarseToFine;
+                p.color_space = ColorSpace::Lab;
+            })
+        );
+        let unknown = serde_json::from_str::<PlanParams>(r#"{"colour": 3}"#).unwrap_err();
+        assert!(
+            unknown.to_string().contains("unknown field `colour`"),
+            "{unknown}"
+        );
+        let bad = serde_json::from_str::<PlanParams>(r#"{"order": "spiral"}"#).unwrap_err();
+        assert!(bad.to_string().contains("unknown order 'spiral'"), "{bad}");
+        // What a plan records reads back as the same parameters.
+        let p = with(|p| p.k = Some(7));
+        let back: PlanParams = serde_json::from_value(serde_json::to_value(&p).unwrap()).unwrap();
+        assert_eq!(back, p);
     }
 }

@@ -3,7 +3,7 @@
 //! and the rendered painting with its snapshots.
 
 use crate::color::image_to_lab;
-use crate::error::{CoreError, Result};
+use crate::error::Result;
 use crate::frames::{DepthHistogram, compute_frames};
 use crate::orders::{Order, StrokeKey, permutation};
 use crate::palette::Palette;
@@ -32,89 +32,6 @@ pub struct Painting {
     pub image: RgbImage,
     /// (strokes drawn, canvas) after 50, 250, 500, 1000 and N strokes (those ≤ N).
     pub snapshots: Vec<(usize, RgbImage)>,
-}
-
-/// Checks parameters against the scene; every failure names the parameter.
-pub fn check_params(params: &PlanParams, pixel_count: usize) -> Result<()> {
-    if params.n == 0 {
-        return Err(CoreError::param("n", "must be at least 1"));
-    }
-    if params.n > pixel_count {
-        return Err(CoreError::param(
-            "n",
-            format!(
-                "{} is more strokes than the image has pixels ({pixel_count})",
-                params.n
-            ),
-        ));
-    }
-    if let Some(k) = params.k.filter(|k| !(1..=256).contains(k)) {
-        return Err(CoreError::param(
-            "k",
-            format!("must be in 1..=256, got {k}"),
-        ));
-    }
-    let positive = |name: &'static str, v: f32| {
-        if v.is_finite() && v > 0.0 {
-            Ok(())
-        } else {
-            Err(CoreError::param(
-                name,
-                format!("must be a positive number, got {v}"),
-            ))
-        }
-    };
-    positive("width_px", params.width_px)?;
-    positive("max_length_px", params.max_length_px)?;
-    if !(params.min_length_px.is_finite()
-        && params.min_length_px >= 0.0
-        && params.min_length_px <= params.max_length_px)
-    {
-        return Err(CoreError::param(
-            "min_length_px",
-            format!(
-                "must be in [0, max_length_px], got {}",
-                params.min_length_px
-            ),
-        ));
-    }
-    if !(0.0..=1.0).contains(&params.curvature) {
-        return Err(CoreError::param(
-            "curvature",
-            format!("must be in [0, 1], got {}", params.curvature),
-        ));
-    }
-    for (name, v) in [
-        ("blur_sigma_px", params.blur_sigma_px),
-        ("gradient_sigma_px", params.gradient_sigma_px),
-        ("slic_compactness", params.slic_compactness),
-    ] {
-        if !(v.is_finite() && (0.0..=1000.0).contains(&v)) {
-            return Err(CoreError::param(
-                name,
-                format!("must be in [0, 1000], got {v}"),
-            ));
-        }
-    }
-    if !(1..=1000).contains(&params.depth_bins) {
-        return Err(CoreError::param(
-            "depth_bins",
-            format!("must be in 1..=1000, got {}", params.depth_bins),
-        ));
-    }
-    if !(1..=100).contains(&params.grid) {
-        return Err(CoreError::param(
-            "grid",
-            format!("must be in 1..=100, got {}", params.grid),
-        ));
-    }
-    if params.slic_iterations > 100 {
-        return Err(CoreError::param(
-            "slic_iterations",
-            format!("must be at most 100, got {}", params.slic_iterations),
-        ));
-    }
-    Ok(())
 }
 
 /// Reorders each run of consecutive strokes of one depth frame colour by colour: first the
@@ -157,7 +74,7 @@ pub fn plan_scene(
     params: &PlanParams,
     progress: &mut dyn FnMut(Stage, usize, usize),
 ) -> Result<Painting> {
-    check_params(params, scene.pixel_count())?;
+    params.validate_for(scene.pixel_count())?;
     let (w, h) = (scene.width_px, scene.height_px);
     let n = params.n;
 
