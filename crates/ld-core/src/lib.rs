@@ -5,6 +5,30 @@
 //! Planning for Robotic Performance of Artistic Drawing* (Ilinkin, Song, Kim): Algorithm 2
 //! ([`planner`]) over predictions ([`predictions`]), seeds ([`seeds`]), depth frames
 //! (Algorithm 1, [`frames`]), strokes ([`strokes`]) and rendering ([`render`]).
+//!
+//! The scene's contract (contract 1, `scene.npz`) is [`scene`]: [`Scene::from_arrays`] checks
+//! every rule of it. The plan (contract 2) is [`plan`]: [`PlanParams::validate`] checks every
+//! parameter range.
+//!
+//! ```
+//! use ld_core::{PlanParams, metrics, plan_scene, synthetic};
+//!
+//! // A 96 × 72 scene: a round thing in front of sky and ground.
+//! let scene = synthetic::scene(96, 72);
+//! let params = PlanParams {
+//!     n: 300,
+//!     k: Some(4),
+//!     ..PlanParams::default()
+//! };
+//! let painting = plan_scene(&scene, &params, &mut |_stage, _done, _total| {})?;
+//! assert_eq!(painting.plan.strokes.len(), 300);
+//! assert!(painting.plan.meta.palette.len() <= 4);
+//! // The thing is painted first: its silhouette before any of the backdrop.
+//! assert_eq!(painting.plan.strokes[0].segment, 1);
+//! let mae = metrics::mae(&painting.image.data, &scene.image);
+//! assert!(mae < 40.0, "MAE {mae}");
+//! # Ok::<(), ld_core::CoreError>(())
+//! ```
 
 pub mod artifacts;
 pub mod atomic;
@@ -36,4 +60,4 @@ pub use orders::Order;
 pub use palette::ColorSpace;
 pub use plan::{Plan, PlanMeta, PlanParams, Stroke};
 pub use planner::{Painting, Stage, plan_scene};
-pub use scene::{Scene, Segment};
+pub use scene::{SCENE_KEYS, Scene, SceneArrays, SceneKey, Segment};
