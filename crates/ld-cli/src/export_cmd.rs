@@ -12,15 +12,25 @@ use ld_core::plan_io::read_plan;
 use ld_core::plotter::{Motion, PaperFit, estimate, parse_size};
 use ld_core::svg::{SvgLayers, plan_to_svg};
 
-use crate::BadInput;
+use crate::{BadInput, print_json};
 
-/// Grouping of strokes by pen.
+/// Grouping of strokes by pen: `SvgLayers` with a help text per choice (clap's names are
+/// `SvgLayers`' names; a test checks).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum PenOrder {
     /// One layer per pen colour (fewest pen changes).
     ByColor,
     /// The plan's exact order across colours (a pause at every pen swap).
     Exact,
+}
+
+impl From<PenOrder> for SvgLayers {
+    fn from(order: PenOrder) -> Self {
+        match order {
+            PenOrder::ByColor => SvgLayers::ByColor,
+            PenOrder::Exact => SvgLayers::Exact,
+        }
+    }
 }
 
 /// Arguments of `ld-cli export`.
@@ -85,17 +95,14 @@ pub fn run_export(args: &ExportArgs) -> anyhow::Result<()> {
         .as_ref()
         .map(|_| Profile::load(&args.profile))
         .transpose()?;
-    let layers = match args.pen_order {
-        PenOrder::ByColor => SvgLayers::ByColor,
-        PenOrder::Exact => SvgLayers::Exact,
-    };
+    let layers = SvgLayers::from(args.pen_order);
     // The SVG's layer layout defines the stroke order for both exports.
     let (svg_text, svg_summary) = plan_to_svg(&plan, &fit, layers);
     let mut summary = json!({
         "plan": args.plan.display().to_string(),
         "paper_mm": [fit.paper_width_mm, fit.paper_height_mm],
         "mm_per_px": fit.mm_per_px,
-        "pen_order": match args.pen_order { PenOrder::ByColor => "by-color", PenOrder::Exact => "exact" },
+        "pen_order": layers.name(),
     });
     // Produce everything before writing anything, then write each file atomically.
     let mut files: Vec<(PathBuf, Vec<u8>)> = Vec::new();
@@ -128,9 +135,8 @@ pub fn run_export(args: &ExportArgs) -> anyhow::Result<()> {
     for (path, bytes) in &files {
         write_bytes(path, bytes)?;
     }
-    #[allow(clippy::print_stdout)]
     if args.json {
-        println!("{summary}");
+        print_json(&summary);
     } else {
         for kind in ["svg", "gcode"] {
             if let Some(v) = summary.get(kind) {
@@ -145,4 +151,22 @@ pub fn run_export(args: &ExportArgs) -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pen_orders_are_spelt_as_svg_layers() {
+        for order in PenOrder::value_variants() {
+            let clap_name = order.to_possible_value().map(|v| v.get_name().to_owned());
+            assert_eq!(
+                clap_name.as_deref(),
+                Some(SvgLayers::from(*order).name()),
+                "{order:?}"
+            );
+        }
+        assert_eq!(PenOrder::value_variants().len(), SvgLayers::ALL.len());
+    }
 }

@@ -54,6 +54,14 @@ impl std::fmt::Display for BadInput {
 
 impl std::error::Error for BadInput {}
 
+/// Prints a `--json` summary: one JSON object on one line of stdout.
+pub fn print_json(summary: &serde_json::Value) {
+    #[allow(clippy::print_stdout)]
+    {
+        println!("{summary}");
+    }
+}
+
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(c) => c,

@@ -5,6 +5,7 @@ use std::time::Instant;
 
 use anyhow::Context;
 use clap::Args;
+use serde::Serialize;
 use serde_json::json;
 
 use ld_core::artifacts::{write_order_gif, write_png, write_snapshots};
@@ -15,10 +16,10 @@ use ld_core::plotter::PaperFit;
 use ld_core::svg::{SvgLayers, plan_to_svg};
 use ld_core::{ColorSpace, Order, Painting, PlanParams, Scene, Stage, plan_scene};
 
-use crate::BadInput;
 use crate::outdir::Staging;
 use crate::perception::PerceptionArgs;
 use crate::progress::bar;
+use crate::{BadInput, print_json};
 
 /// Arguments of `ld-cli plan`.
 #[derive(Debug, Args)]
@@ -43,20 +44,31 @@ pub struct PlanArgs {
     pub scene: Option<PathBuf>,
     #[command(flatten)]
     pub perception: PerceptionArgs,
+    #[command(flatten)]
+    pub params: ParamArgs,
+    /// Skip order.gif (the slowest output to encode).
+    #[arg(long)]
+    pub no_gif: bool,
+}
+
+/// The planner's parameters as flags, each field named as its `PlanParams` field: they
+/// become a `PlanParams` through serde, those not given keeping `PlanParams::default()`.
+#[derive(Debug, Args, Serialize)]
+pub struct ParamArgs {
     /// Number of strokes N.
-    #[arg(short = 'n', long = "strokes", default_value_t = 2000)]
+    #[arg(short = 'n', long = "strokes", default_value_t = PlanParams::default().n)]
     pub n: usize,
     /// Palette size k (1–256); without it strokes keep their sampled colour.
     #[arg(short = 'k', long = "colors")]
     pub k: Option<usize>,
     /// Drawing order: layered (the paper's), interleaved, random, scanline, coarse-to-fine.
-    #[arg(long, default_value = "layered", value_parser = parse_order)]
+    #[arg(long, default_value_t = PlanParams::default().order)]
     pub order: Order,
     /// Seed for k-means and the random orders.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = PlanParams::default().seed)]
     pub seed: u64,
     /// Colour space for the palette and colour snapping.
-    #[arg(long, default_value = "rgb", value_parser = parse_space)]
+    #[arg(long, default_value_t = PlanParams::default().color_space)]
     pub color_space: ColorSpace,
     /// Stroke width in px (the paper's is 6).
     #[arg(long)]
@@ -88,47 +100,22 @@ pub struct PlanArgs {
     /// Draw each depth frame colour by colour: far fewer pen changes, frames kept.
     #[arg(long)]
     pub group_colors: bool,
-    /// Skip order.gif (the slowest output to encode).
-    #[arg(long)]
-    pub no_gif: bool,
 }
 
-fn parse_order(s: &str) -> Result<Order, String> {
-    s.parse()
-}
-
-fn parse_space(s: &str) -> Result<ColorSpace, String> {
-    match s {
-        "rgb" => Ok(ColorSpace::Rgb),
-        "lab" => Ok(ColorSpace::Lab),
-        _ => Err(format!("unknown colour space '{s}' (expected rgb or lab)")),
-    }
-}
-
-impl PlanArgs {
-    /// The planner parameters these arguments ask for.
-    pub fn params(&self) -> PlanParams {
-        let d = PlanParams::default();
-        PlanParams {
-            n: self.n,
-            k: self.k,
-            seed: self.seed,
-            order: self.order,
-            color_space: self.color_space,
-            width_px: self.width_px.unwrap_or(d.width_px),
-            min_length_px: self.min_length_px.unwrap_or(d.min_length_px),
-            max_length_px: self.max_length_px.unwrap_or(d.max_length_px),
-            curvature: self.curvature.unwrap_or(d.curvature),
-            blur_sigma_px: self.blur_sigma_px.unwrap_or(d.blur_sigma_px),
-            gradient_sigma_px: self.gradient_sigma_px.unwrap_or(d.gradient_sigma_px),
-            depth_bins: self.depth_bins.unwrap_or(d.depth_bins),
-            grid: self.grid.unwrap_or(d.grid),
-            interleave_layers: self.interleave_layers.unwrap_or(d.interleave_layers),
-            group_colors: self.group_colors,
-            ..d
+impl ParamArgs {
+    /// The planner parameters these flags ask for (not yet checked against their ranges).
+    pub fn params(&self) -> anyhow::Result<PlanParams> {
+        let mut given = serde_json::to_value(self).context("planner flags")?;
+        if let Some(flags) = given.as_object_mut() {
+            // A flag not given (and `-k` absent) keeps the planner's default.
+            flags.retain(|_, v| !v.is_null());
         }
+        serde_json::from_value(given).context("planner flags as PlanParams")
     }
 }
+
+/// The message for a `plan` without anything to plan.
+const NOTHING_TO_PLAN: &str = "give a photo, or a scene with --scene scene.npz";
 
 /// What planning produced, for callers that go on (e.g. `ld-cli run`).
 #[derive(Debug)]
@@ -149,8 +136,8 @@ pub fn plan_into(
 ) -> anyhow::Result<Planned> {
     let t0 = Instant::now();
     let (scene, perception) = load_scene(args, staging, interactive)?;
-    let params = args.params();
-    ld_core::planner::check_params(&params, scene.pixel_count())?;
+    let params = args.params.params()?;
+    params.validate_for(scene.pixel_count())?;
     let t_read = t0.elapsed();
 
     let seeds_bar = bar(interactive, 1, "seeds");
@@ -245,9 +232,7 @@ fn load_scene(
     let input = match (&args.scene, &args.input) {
         (Some(scene), _) => return Ok((Scene::read_npz(scene)?, serde_json::Value::Null)),
         (None, Some(input)) => input,
-        (None, None) => {
-            return Err(BadInput("give a photo, or a scene with --scene scene.npz".into()).into());
-        }
+        (None, None) => return Err(BadInput(NOTHING_TO_PLAN.into()).into()),
     };
     if input
         .extension()
@@ -266,23 +251,20 @@ fn load_scene(
 /// Runs `ld-cli plan`.
 pub fn run_plan(cmd: &PlanCmd, interactive: bool) -> anyhow::Result<()> {
     if cmd.plan.scene.is_none() && cmd.plan.input.is_none() {
-        return Err(BadInput("give a photo, or a scene with --scene scene.npz".into()).into());
+        return Err(BadInput(NOTHING_TO_PLAN.into()).into());
     }
     let staging = Staging::new(&cmd.out)?;
     let planned = plan_into(&cmd.plan, &staging, &cmd.out, interactive)?;
     staging.commit()?;
     let s = &planned.summary;
     if cmd.json {
-        #[allow(clippy::print_stdout)]
-        {
-            println!("{s}");
-        }
+        print_json(s);
     } else {
         eprintln!(
             "planned {} strokes ({} colours, order {}) in {:.0} ms; MAE {:.1}, SSIM {:.3}",
             s["n"],
             s["palette_size"],
-            cmd.plan.order,
+            cmd.plan.params.order,
             s["timings_ms"]["plan"].as_f64().unwrap_or(0.0),
             s["mae"].as_f64().unwrap_or(f64::NAN),
             s["ssim"].as_f64().unwrap_or(f64::NAN)
@@ -308,14 +290,16 @@ pub struct InspectArgs {
 pub fn run_inspect(args: &InspectArgs) -> anyhow::Result<()> {
     let scene = Scene::read_npz(&args.scene)?;
     let summary = scene_summary(&scene, &args.scene);
-    #[allow(clippy::print_stdout)]
     if args.json {
-        println!("{summary}");
+        print_json(&summary);
     } else {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&summary).context("formatting the summary")?
-        );
+        #[allow(clippy::print_stdout)]
+        {
+            println!(
+                "{}",
+                serde_json::to_string_pretty(&summary).context("formatting the summary")?
+            );
+        }
     }
     Ok(())
 }
@@ -342,4 +326,91 @@ fn scene_summary(scene: &Scene, path: &Path) -> serde_json::Value {
         })).collect::<Vec<_>>(),
         "meta": scene.meta,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::Parser;
+
+    use super::*;
+
+    #[derive(Debug, Parser)]
+    struct Flags {
+        #[command(flatten)]
+        params: ParamArgs,
+    }
+
+    fn params(args: &[&str]) -> Result<PlanParams, String> {
+        let flags = Flags::try_parse_from(std::iter::once("ld-cli").chain(args.iter().copied()))
+            .map_err(|e| e.to_string())?;
+        flags.params.params().map_err(|e| format!("{e:#}"))
+    }
+
+    #[test]
+    fn flags_not_given_keep_the_planners_defaults() {
+        assert_eq!(params(&[]).unwrap(), PlanParams::default());
+    }
+
+    #[test]
+    fn every_flag_reaches_its_parameter() {
+        let got = params(&[
+            "-n",
+            "500",
+            "-k",
+            "6",
+            "--order",
+            "coarse-to-fine",
+            "--seed",
+            "9",
+            "--color-space",
+            "lab",
+            "--width-px",
+            "4.5",
+            "--min-length-px",
+            "3",
+            "--max-length-px",
+            "40",
+            "--curvature",
+            "0.7",
+            "--blur-sigma-px",
+            "1.5",
+            "--gradient-sigma-px",
+            "2.5",
+            "--depth-bins",
+            "7",
+            "--grid",
+            "4",
+            "--interleave-layers",
+            "3",
+            "--group-colors",
+        ])
+        .unwrap();
+        let want = PlanParams {
+            n: 500,
+            k: Some(6),
+            order: Order::CoarseToFine,
+            seed: 9,
+            color_space: ColorSpace::Lab,
+            width_px: 4.5,
+            min_length_px: 3.0,
+            max_length_px: 40.0,
+            curvature: 0.7,
+            blur_sigma_px: 1.5,
+            gradient_sigma_px: 2.5,
+            depth_bins: 7,
+            grid: 4,
+            interleave_layers: 3,
+            group_colors: true,
+            ..PlanParams::default()
+        };
+        assert_eq!(got, want);
+    }
+
+    #[test]
+    fn choices_are_parsed_through_their_names() {
+        let err = params(&["--color-space", "hsv"]).unwrap_err();
+        assert!(err.contains("unknown colour space 'hsv'"), "{err}");
+        let err = params(&["--order", "spiral"]).unwrap_err();
+        assert!(err.contains("unknown order 'spiral'"), "{err}");
+    }
 }
