@@ -8,7 +8,7 @@ use numpy::{
     Element, IntoPyArray, PyArray, PyArray3, PyReadonlyArrayDyn, PyUntypedArray,
     PyUntypedArrayMethods,
 };
-use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::exceptions::{PyOverflowError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -91,4 +91,149 @@ pub(crate) fn row_major<'a, T: Element + Copy>(
         Ok(s) if view.is_c_contiguous() => Cow::Borrowed(s),
         _ => Cow::Owned(view.as_array().iter().copied().collect()),
     }
+}
+
+/// How a function taking keyword parameters names them in its errors.
+#[derive(Debug)]
+pub(crate) struct KwargsCall {
+    /// The function as Python shows it, e.g. `plan()`.
+    pub function: &'static str,
+    /// What its parameters are, e.g. `planner parameters`.
+    pub what: &'static str,
+    /// The parameters of its signature, listed first (the others follow, sorted).
+    pub leading: &'static [&'static str],
+}
+
+/// Keyword arguments as one of the crates' parameter structs, through serde: `T` fills what
+/// is not given from its `Default` and refuses unknown fields
+/// (`#[serde(default, deny_unknown_fields)]`). The errors are Python's:
+///
+/// - an unknown keyword: `TypeError` naming it and listing the known ones;
+/// - a value of the wrong type (a string for a number, anything but a bool for a flag):
+///   `TypeError` naming the parameter;
+/// - a value the field cannot hold (a negative count) or does not know (an unknown order):
+///   `invalid(name, reason)`, the crate's parameter error.
+///
+/// Range rules are the struct's own `validate()`, not checked here.
+pub(crate) fn from_kwargs<T>(
+    kwargs: &Bound<'_, PyDict>,
+    call: &KwargsCall,
+    invalid: impl Fn(&'static str, String) -> PyErr,
+) -> PyResult<T>
+where
+    T: serde::de::DeserializeOwned + serde::Serialize + Default,
+{
+    let fields = struct_fields::<T>();
+    // pythonize reads a bool as the value's truthiness: a flag given "no" must not mean True.
+    let defaults = serde_json::to_value(T::default())
+        .map_err(|e| PyValueError::new_err(format!("internal: default parameters ({e})")))?;
+    for (key, value) in kwargs.iter() {
+        let key: String = key.extract()?;
+        let flag = defaults
+            .get(&key)
+            .is_some_and(serde_json::Value::is_boolean);
+        if flag && value.extract::<bool>().is_err() {
+            return Err(PyTypeError::new_err(format!(
+                "{} argument '{key}' must be a bool, got {}",
+                call.function,
+                value.get_type().name()?
+            )));
+        }
+    }
+    let whole = match pythonize::depythonize::<T>(kwargs.as_any()) {
+        Ok(params) => return Ok(params),
+        Err(e) => e,
+    };
+    // serde does not say which field failed: find the keyword that fails on its own.
+    for (key, value) in kwargs.iter() {
+        let one = PyDict::new(kwargs.py());
+        one.set_item(&key, &value)?;
+        let Err(err) = pythonize::depythonize::<T>(one.as_any()) else {
+            continue;
+        };
+        let key: String = key.extract()?;
+        let Some(&name) = fields.iter().find(|f| **f == key) else {
+            return Err(unexpected_keyword(call, fields, &key));
+        };
+        return Err(value_error(call, name, &value, err.into(), invalid));
+    }
+    Err(whole.into())
+}
+
+/// `TypeError`: `key` is none of `fields`.
+fn unexpected_keyword(call: &KwargsCall, fields: &[&str], key: &str) -> PyErr {
+    let mut rest: Vec<&str> = fields
+        .iter()
+        .copied()
+        .filter(|f| !call.leading.contains(f))
+        .collect();
+    rest.sort_unstable();
+    let known: Vec<&str> = call.leading.iter().copied().chain(rest).collect();
+    PyTypeError::new_err(format!(
+        "{} got an unexpected keyword argument '{key}' ({}: {})",
+        call.function,
+        call.what,
+        known.join(", ")
+    ))
+}
+
+/// The Python error for a keyword whose value serde refused.
+fn value_error(
+    call: &KwargsCall,
+    name: &'static str,
+    value: &Bound<'_, PyAny>,
+    err: PyErr,
+    invalid: impl Fn(&'static str, String) -> PyErr,
+) -> PyErr {
+    let py = value.py();
+    if err.is_instance_of::<PyTypeError>(py) {
+        PyTypeError::new_err(format!(
+            "{} argument '{name}': {}",
+            call.function,
+            err.value(py)
+        ))
+    } else if err.is_instance_of::<PyOverflowError>(py) {
+        invalid(
+            name,
+            format!("out of range, got {value} ({})", err.value(py)),
+        )
+    } else {
+        invalid(name, err.value(py).to_string())
+    }
+}
+
+/// The field names of a struct, as its `#[derive(Deserialize)]` hands them to a deserializer.
+fn struct_fields<T: serde::de::DeserializeOwned>() -> &'static [&'static str] {
+    use serde::de::{Error, Visitor, value::Error as Stop};
+
+    struct Fields(&'static [&'static str]);
+
+    impl<'de> serde::Deserializer<'de> for &mut Fields {
+        type Error = Stop;
+
+        fn deserialize_any<V: Visitor<'de>>(self, _: V) -> Result<V::Value, Stop> {
+            Err(Stop::custom("not a struct"))
+        }
+
+        fn deserialize_struct<V: Visitor<'de>>(
+            self,
+            _name: &'static str,
+            fields: &'static [&'static str],
+            _: V,
+        ) -> Result<V::Value, Stop> {
+            self.0 = fields;
+            Err(Stop::custom("only the field names were asked for"))
+        }
+
+        serde::forward_to_deserialize_any! {
+            bool i8 i16 i32 i64 i128 u8 u16 u32 u64 u128 f32 f64 char str string bytes
+            byte_buf option unit unit_struct newtype_struct seq tuple tuple_struct map enum
+            identifier ignored_any
+        }
+    }
+
+    let mut fields = Fields(&[]);
+    // Always an error: the deserializer stops as soon as it has the names.
+    let _ = T::deserialize(&mut fields);
+    fields.0
 }

@@ -42,7 +42,7 @@ fn plan(
     seed: i128,
     params: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Plan> {
-    let p = params::build(n, k, order, seed, params)?;
+    let p = params::build(py, n, k, order, seed, params)?;
     let scene = &scene.get().inner;
     let painting = py
         .detach(|| ld_core::plan_scene(scene, &p, &mut |_, _, _| {}))
@@ -110,8 +110,14 @@ fn _ldcore(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "ORDERS",
         ld_core::Order::ALL.map(ld_core::Order::name).to_vec(),
     )?;
-    m.add("COLOR_SPACES", vec!["rgb", "lab"])?;
+    m.add(
+        "COLOR_SPACES",
+        ld_core::ColorSpace::ALL
+            .map(ld_core::ColorSpace::name)
+            .to_vec(),
+    )?;
     m.add("SCENE_VERSION", ld_core::scene::SCENE_VERSION)?;
+    m.add("SCENE_KEYS", scene_class::scene_keys(m.py())?)?;
     m.add("PLAN_VERSION", ld_core::plan::PLAN_VERSION)?;
     m.add_class::<Scene>()?;
     m.add_class::<Plan>()?;

@@ -157,16 +157,9 @@ impl Plan {
         margin_mm: f64,
         pen_order: &str,
     ) -> PyResult<Bound<'py, PyDict>> {
-        let layers = match pen_order {
-            "by-color" => SvgLayers::ByColor,
-            "exact" => SvgLayers::Exact,
-            _ => {
-                return Err(invalid_param(
-                    "pen_order",
-                    format!("unknown pen order '{pen_order}' (expected by-color or exact)"),
-                ));
-            }
-        };
+        let layers: SvgLayers = pen_order
+            .parse()
+            .map_err(|reason: String| invalid_param("pen_order", reason))?;
         let paper = match size {
             None => None,
             Some(s) => match s.extract::<String>() {

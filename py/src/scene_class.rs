@@ -1,20 +1,26 @@
 //! `ldcore.Scene`: a validated contract-1 scene (photo, depth, panoptic segmentation).
+//!
+//! The rules of the contract live in `ld_core::Scene::from_arrays`; this module only turns
+//! Python array-likes into its arrays (converting dtypes losslessly) and back.
 
 use std::path::PathBuf;
 
-use ld_core::scene::Segment;
+use ld_core::scene::{
+    Dim, KeyArray, MetaJson, SCENE_KEYS, SCENE_VERSION, SceneArrays, SceneKey, Segment,
+};
 use numpy::{
     Element, PyArray1, PyArray2, PyArray3, PyArrayDescrMethods, PyArrayDyn, PyArrayMethods,
     PyUntypedArray, PyUntypedArrayMethods,
 };
+use pyo3::IntoPyObjectExt;
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyTuple};
 
 use crate::convert::{array_from_vec, dtype_name, from_py, read_only, row_major, to_py};
 use crate::errors::{core_err, scene_invalid};
 
-/// A validated scene (DESIGN.md contract 1). Immutable: its arrays are read-only views of the
+/// A validated scene (contract 1). Immutable: its arrays are read-only views of the
 /// scene's own data, made once on first access.
 #[pyclass(frozen, module = "ldcore._ldcore", name = "Scene")]
 pub(crate) struct Scene {
@@ -70,9 +76,9 @@ fn cached<'py, A>(
 /// Anything else is a `SceneError` naming the key.
 fn contract_array<T: Element + Copy>(
     value: &Bound<'_, PyAny>,
-    key: &'static str,
-    want: &str,
-) -> PyResult<(Vec<usize>, Vec<T>)> {
+    key: &SceneKey,
+) -> PyResult<KeyArray<T>> {
+    let (want, key) = (key.dtype, key.name);
     let py = value.py();
     let np = py.import("numpy")?;
     let array = np
@@ -113,24 +119,23 @@ fn contract_array<T: Element + Copy>(
     };
     let typed = converted.cast_into::<PyArrayDyn<T>>()?;
     let view = typed.readonly();
-    let shape = view.shape().to_vec();
-    Ok((shape, row_major(&view).into_owned()))
+    Ok(KeyArray {
+        shape: view.shape().to_vec(),
+        data: row_major(&view).into_owned(),
+    })
 }
 
-fn expect_shape(key: &'static str, got: &[usize], want: &[usize], like: &str) -> PyResult<()> {
-    if got == want {
-        return Ok(());
+/// The `meta` of `from_arrays` as JSON (an empty object when not given).
+fn meta_value(meta: Option<&Bound<'_, PyAny>>) -> PyResult<serde_json::Value> {
+    match meta {
+        Some(m) => from_py(m).map_err(|e| {
+            scene_invalid(
+                SceneKey::META_JSON.name,
+                format!("must be JSON-serialisable ({e})"),
+            )
+        }),
+        None => Ok(serde_json::Value::Object(serde_json::Map::new())),
     }
-    let dims: Vec<String> = want.iter().map(ToString::to_string).collect();
-    let want_s = if want.len() == 1 {
-        format!("(S,) = ({},) like {like}", dims[0])
-    } else {
-        format!("(H,W) = ({}) like {like}", dims.join(","))
-    };
-    Err(scene_invalid(
-        key,
-        format!("must have shape {want_s}, got {got:?}"),
-    ))
 }
 
 #[pymethods]
@@ -158,72 +163,22 @@ impl Scene {
         segment_score: Option<&Bound<'_, PyAny>>,
         meta: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
-        let (shape, image) = contract_array::<u8>(image, "image", "uint8")?;
-        let &[h, w, c] = shape.as_slice() else {
-            return Err(scene_invalid(
-                "image",
-                format!("must have shape (H,W,3), got {shape:?}"),
-            ));
+        let arrays = SceneArrays {
+            version: KeyArray::scalar(SCENE_VERSION),
+            image: contract_array(image, &SceneKey::IMAGE)?,
+            depth: contract_array(depth, &SceneKey::DEPTH)?,
+            panoptic: contract_array(panoptic, &SceneKey::PANOPTIC)?,
+            segment_id: contract_array(segment_id, &SceneKey::SEGMENT_ID)?,
+            segment_isthing: contract_array(segment_isthing, &SceneKey::SEGMENT_ISTHING)?,
+            segment_category: segment_category
+                .map(|v| contract_array(v, &SceneKey::SEGMENT_CATEGORY))
+                .transpose()?,
+            segment_score: segment_score
+                .map(|v| contract_array(v, &SceneKey::SEGMENT_SCORE))
+                .transpose()?,
+            meta_json: MetaJson::Value(meta_value(meta)?),
         };
-        if c != 3 || h == 0 || w == 0 {
-            return Err(scene_invalid(
-                "image",
-                format!("must have shape (H,W,3) with H,W >= 1, got ({h},{w},{c})"),
-            ));
-        }
-        let (shape, depth) = contract_array::<f32>(depth, "depth", "float32")?;
-        expect_shape("depth", &shape, &[h, w], "image")?;
-        let (shape, panoptic) = contract_array::<i32>(panoptic, "panoptic", "int32")?;
-        expect_shape("panoptic", &shape, &[h, w], "image")?;
-        let (shape, ids) = contract_array::<i32>(segment_id, "segment_id", "int32")?;
-        let &[s] = shape.as_slice() else {
-            return Err(scene_invalid(
-                "segment_id",
-                format!("must have shape (S,), got {shape:?}"),
-            ));
-        };
-        let (shape, isthing) = contract_array::<u8>(segment_isthing, "segment_isthing", "uint8")?;
-        expect_shape("segment_isthing", &shape, &[s], "segment_id")?;
-        let category = match segment_category {
-            Some(v) => {
-                let (shape, c) = contract_array::<i32>(v, "segment_category", "int32")?;
-                expect_shape("segment_category", &shape, &[s], "segment_id")?;
-                c
-            }
-            None => vec![-1; s],
-        };
-        let score = match segment_score {
-            Some(v) => {
-                let (shape, c) = contract_array::<f32>(v, "segment_score", "float32")?;
-                expect_shape("segment_score", &shape, &[s], "segment_id")?;
-                c
-            }
-            None => vec![1.0; s],
-        };
-        let meta = match meta {
-            Some(m) => from_py(m).map_err(|e| {
-                scene_invalid("meta_json", format!("must be JSON-serialisable ({e})"))
-            })?,
-            None => serde_json::Value::Object(serde_json::Map::new()),
-        };
-        let mut segments = Vec::with_capacity(s);
-        for i in 0..s {
-            let flag = isthing[i];
-            if flag > 1 {
-                return Err(scene_invalid(
-                    "segment_isthing",
-                    format!("must be 0 or 1, found {flag} at index {i}"),
-                ));
-            }
-            segments.push(Segment {
-                id: ids[i],
-                is_thing: flag == 1,
-                category: category[i],
-                score: score[i],
-            });
-        }
-        let inner =
-            ld_core::Scene::new(w, h, image, depth, panoptic, segments, meta).map_err(core_err)?;
+        let inner = ld_core::Scene::from_arrays(arrays).map_err(core_err)?;
         Ok(Self::wrap(inner))
     }
 
@@ -334,17 +289,14 @@ impl Scene {
     /// ``np.savez`` or ``ldcore.perception.write_scene``.
     fn arrays<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(slf.py());
-        for key in [
-            "image",
-            "depth",
-            "panoptic",
-            "segment_id",
-            "segment_isthing",
-            "segment_category",
-            "segment_score",
-            "meta",
-        ] {
-            d.set_item(key, slf.getattr(key)?)?;
+        // Every key but the version, with `meta_json` as the `meta` dict.
+        for key in &SCENE_KEYS[1..] {
+            let name = if *key == SceneKey::META_JSON {
+                "meta"
+            } else {
+                key.name
+            };
+            d.set_item(name, slf.getattr(name)?)?;
         }
         Ok(d)
     }
@@ -359,4 +311,25 @@ impl Scene {
             things
         )
     }
+}
+
+/// Contract 1's table for Python: a tuple of `(key, dtype, shape)` in the table's order, the
+/// shape a tuple of `"H"`, `"W"`, `"S"`, `"B"` (sizes shared between keys) and fixed ints,
+/// e.g. `("image", "uint8", ("H", "W", 3))`, `("version", "int32", ())`.
+pub(crate) fn scene_keys(py: Python<'_>) -> PyResult<Bound<'_, PyTuple>> {
+    let rows = SCENE_KEYS
+        .iter()
+        .map(|key| {
+            let dims = key
+                .shape
+                .iter()
+                .map(|&d| match d {
+                    Dim::Fixed(n) => n.into_bound_py_any(py),
+                    symbolic => symbolic.symbol().into_bound_py_any(py),
+                })
+                .collect::<PyResult<Vec<_>>>()?;
+            (key.name, key.dtype, PyTuple::new(py, dims)?).into_pyobject(py)
+        })
+        .collect::<PyResult<Vec<_>>>()?;
+    PyTuple::new(py, rows)
 }

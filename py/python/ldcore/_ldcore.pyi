@@ -19,6 +19,7 @@ __all__ = [
     "PLAN_VERSION",
     "Plan",
     "Robot",
+    "SCENE_KEYS",
     "SCENE_VERSION",
     "Scene",
     "Schedule",
@@ -36,6 +37,9 @@ __version__: Final[str]
 ORDERS: Final[list[str]]
 COLOR_SPACES: Final[list[str]]
 SCENE_VERSION: Final[int]
+# Contract 1's table: (key, dtype, shape) in the table's order; a shape holds "H", "W", "S",
+# "B" (sizes shared between keys) and fixed ints, e.g. ("image", "uint8", ("H", "W", 3)).
+SCENE_KEYS: Final[tuple[tuple[str, str, tuple[str | int, ...]], ...]]
 PLAN_VERSION: Final[int]
 
 _Path = str | os.PathLike[str]
