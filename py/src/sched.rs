@@ -10,12 +10,12 @@ use std::path::PathBuf;
 
 use ld_core::atomic::write_bytes;
 use ld_kin::{JOINTS, Placement, Side};
-use ld_sched::timeline::{Activity, ArmTimeline as ArmSegments, RackStep};
+use ld_sched::timeline::{Activity, ArmTimeline as ArmSegments, RackStep, SampleTimes};
 use ld_sched::trace::{TraceParams, run_mcap_bytes};
 use ld_sched::urscript::SyncTarget;
-use ld_sched::{Arms, Run, RunParams};
+use ld_sched::{Run, RunOverrides, RunParams};
 use numpy::{PyArray1, PyArray2};
-use pyo3::exceptions::PyValueError;
+use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyDict, PyTuple};
@@ -31,89 +31,10 @@ const DEFAULT_DT_S: f64 = 0.05;
 /// At most this many joint samples per arm from `Schedule.sample`.
 const MAX_SAMPLES: usize = 10_000_000;
 
-/// The parameters the caller gave (`None`: the default for the cell).
-#[derive(Debug, Clone, Copy, Default)]
-struct Given {
-    centre_band_mm: Option<f64>,
-    clearance_mm: Option<f64>,
-    arm_margin_mm: Option<f64>,
-    table_margin_mm: Option<f64>,
-    sample_interval_s: Option<f64>,
-    table_z_m: Option<f64>,
-    max_rounds: Option<usize>,
-    single_arm: Option<bool>,
-    arms: Option<Arms>,
-}
-
-impl Given {
-    /// `RunParams::for_placement` with the given values put in.
-    fn apply(&self, placement: &Placement) -> RunParams {
-        let mut p = RunParams::for_placement(placement);
-        let set = |slot: &mut f64, v: Option<f64>| {
-            if let Some(v) = v {
-                *slot = v;
-            }
-        };
-        set(&mut p.sched.centre_band_mm, self.centre_band_mm);
-        set(&mut p.sched.clearance_mm, self.clearance_mm);
-        set(&mut p.verify.arm_margin_mm, self.arm_margin_mm);
-        set(&mut p.verify.table_margin_mm, self.table_margin_mm);
-        set(&mut p.verify.sample_interval_s, self.sample_interval_s);
-        set(&mut p.verify.table_z_m, self.table_z_m);
-        if let Some(r) = self.max_rounds {
-            p.max_rounds = r;
-        }
-        if let Some(s) = self.single_arm {
-            p.single_arm = s;
-        }
-        if let Some(a) = self.arms {
-            p.arms = a;
-        }
-        p
-    }
-}
-
-/// `Some(v)` if `v` is finite (and ≥ 0 / > 0 as `min` says); `ScheduleParameterError`
-/// naming the parameter otherwise.
-fn checked(name: &'static str, v: Option<f64>, min: Min) -> PyResult<Option<f64>> {
-    let Some(x) = v else { return Ok(None) };
-    let ok = x.is_finite()
-        && match min {
-            Min::Any => true,
-            Min::NonNegative => x >= 0.0,
-            Min::Positive => x > 0.0,
-        };
-    if ok {
-        Ok(Some(x))
-    } else {
-        let what = match min {
-            Min::Any => "a finite number",
-            Min::NonNegative => "a finite number >= 0",
-            Min::Positive => "a finite number > 0",
-        };
-        Err(sched_param(name, format!("must be {what} (got {x})")))
-    }
-}
-
-#[derive(Debug, Clone, Copy)]
-enum Min {
-    Any,
-    NonNegative,
-    Positive,
-}
-
+/// The parameters as `schedule` takes them (every one set), as a dict.
 fn params_dict<'py>(py: Python<'py>, p: &RunParams) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    d.set_item("centre_band_mm", p.sched.centre_band_mm)?;
-    d.set_item("clearance_mm", p.sched.clearance_mm)?;
-    d.set_item("arm_margin_mm", p.verify.arm_margin_mm)?;
-    d.set_item("table_margin_mm", p.verify.table_margin_mm)?;
-    d.set_item("sample_interval_s", p.verify.sample_interval_s)?;
-    d.set_item("table_z_m", p.verify.table_z_m)?;
-    d.set_item("max_rounds", p.max_rounds)?;
-    d.set_item("single_arm", p.single_arm)?;
-    d.set_item("arms", p.arms.name())?;
-    Ok(d)
+    let d = pythonize::pythonize(py, &RunOverrides::from(p))?;
+    Ok(d.cast_into::<PyDict>()?)
 }
 
 fn parse_side(side: &str) -> PyResult<Side> {
@@ -146,27 +67,18 @@ fn index_or_minus_one(v: Option<usize>) -> i64 {
     v.and_then(|i| i64::try_from(i).ok()).unwrap_or(-1)
 }
 
-/// The sample times of a run of `makespan_s` every `dt_s` (the last one at the makespan),
-/// as run.mcap samples them.
-fn sample_times(makespan_s: f64, dt_s: f64) -> Vec<f64> {
-    let ticks = (makespan_s / dt_s).ceil() as usize + 1;
-    (0..ticks)
-        .map(|k| (k as f64 * dt_s).min(makespan_s))
-        .collect()
-}
-
 /// Joint states (T × 6) and world pen-tip positions (T × 3) of one arm at `times`.
-fn sample_arm(arm: &ArmSegments, placement: &Placement, times: &[f64]) -> (Vec<f64>, Vec<f64>) {
+fn sample_arm(
+    arm: &ArmSegments,
+    placement: &Placement,
+    times: &SampleTimes,
+) -> (Vec<f64>, Vec<f64>) {
     let pa = placement.arm(arm.side);
-    let segs = &arm.segments;
-    let mut q = Vec::with_capacity(times.len() * JOINTS);
-    let mut tip = Vec::with_capacity(times.len() * 3);
-    let mut cursor = 0usize;
-    for &t in times {
-        while cursor + 1 < segs.len() && segs[cursor + 1].t0_s <= t {
-            cursor += 1;
-        }
-        let qt = segs.get(cursor).map_or(arm.q0, |s| s.q_at(t));
+    let mut q = Vec::with_capacity(times.count * JOINTS);
+    let mut tip = Vec::with_capacity(times.count * 3);
+    let mut cursor = arm.cursor();
+    for t in times.iter() {
+        let qt = cursor.q(t);
         q.extend_from_slice(&qt);
         let p = pa.world_from_tip(&qt).translation.vector;
         tip.extend_from_slice(&[p.x, p.y, p.z]);
@@ -224,8 +136,8 @@ impl ArmTimeline {
             side,
             dt_s,
             end_s: arm.end_s(),
-            pen_changes: sched.run.schedule.pen_changes[side.index()],
-            retreats: sched.run.schedule.retreats[side.index()],
+            pen_changes: sched.run.schedule.pen_changes[side],
+            retreats: sched.run.schedule.retreats[side],
             times_s: ro1f(times.to_vec())?,
             q: read_only(array_from_vec(py, (times.len(), JOINTS), q)?)?.unbind(),
             tip_m: read_only(array_from_vec(py, (times.len(), 3), tip)?)?.unbind(),
@@ -381,10 +293,10 @@ impl Schedule {
         let timeline = &self.run.schedule.timeline;
         let placement = &self.placement;
         let (times, l, r) = py.detach(|| {
-            let times = sample_times(makespan, dt_s);
+            let times = timeline.sample_times(dt_s);
             let l = sample_arm(timeline.arm(Side::Left), placement, &times);
             let r = sample_arm(timeline.arm(Side::Right), placement, &times);
-            (times, l, r)
+            (times.iter().collect::<Vec<f64>>(), l, r)
         });
         Ok((
             ArmTimeline::build(py, self, Side::Left, dt_s, &times, l.0, l.1)?,
@@ -501,7 +413,7 @@ impl Schedule {
             .schedule
             .stroke_times_s
             .iter()
-            .map(|t| t.0)
+            .map(|t| t.start_s)
             .collect();
         array_from_vec(py, v.len(), v)
     }
@@ -514,7 +426,7 @@ impl Schedule {
             .schedule
             .stroke_times_s
             .iter()
-            .map(|t| t.1)
+            .map(|t| t.end_s)
             .collect();
         array_from_vec(py, v.len(), v)
     }
@@ -544,14 +456,7 @@ impl Schedule {
     /// is kept). Written atomically; `LdIOError` if it cannot be. The GIL is released.
     #[pyo3(signature = (path, rate_hz=None))]
     fn to_mcap(&self, py: Python<'_>, path: PathBuf, rate_hz: Option<f64>) -> PyResult<()> {
-        let trace = match checked("rate_hz", rate_hz, Min::Positive)? {
-            Some(hz) => TraceParams {
-                rate_hz: hz,
-                max_ticks: usize::MAX,
-                ..TraceParams::default()
-            },
-            None => TraceParams::default(),
-        };
+        let trace = TraceParams::at_rate(rate_hz).map_err(|e| sched_err(e, None))?;
         let plan = &self.plan.get().inner;
         let bytes = py
             .detach(|| run_mcap_bytes(plan, &self.placement, &self.run, &trace))
@@ -632,64 +537,25 @@ fn place(py: Python<'_>, cell: Option<&Bound<'_, Cell>>) -> PyResult<Placement> 
 /// be built (e.g. a colour without a rack slot) or stays unsafe, a `KinematicsError` when an
 /// arm cannot reach or follow a motion. The GIL is released meanwhile.
 #[pyfunction]
-#[pyo3(signature = (
-    plan,
-    cell=None,
-    *,
-    centre_band_mm=None,
-    clearance_mm=None,
-    arm_margin_mm=None,
-    table_margin_mm=None,
-    sample_interval_s=None,
-    table_z_m=None,
-    max_rounds=None,
-    single_arm=None,
-    arms=None,
-))]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(
+    signature = (plan, cell=None, **params),
+    text_signature = "(plan, cell=None, *, centre_band_mm=None, clearance_mm=None, arm_margin_mm=None, table_margin_mm=None, sample_interval_s=None, table_z_m=None, max_rounds=None, single_arm=None, arms=None)"
+)]
 fn schedule(
     py: Python<'_>,
     plan: &Bound<'_, Plan>,
     cell: Option<&Bound<'_, Cell>>,
-    centre_band_mm: Option<f64>,
-    clearance_mm: Option<f64>,
-    arm_margin_mm: Option<f64>,
-    table_margin_mm: Option<f64>,
-    sample_interval_s: Option<f64>,
-    table_z_m: Option<f64>,
-    max_rounds: Option<i64>,
-    single_arm: Option<bool>,
-    arms: Option<&str>,
+    params: Option<&Bound<'_, PyDict>>,
 ) -> PyResult<Schedule> {
-    let given = Given {
-        centre_band_mm: checked("centre_band_mm", centre_band_mm, Min::NonNegative)?,
-        clearance_mm: checked("clearance_mm", clearance_mm, Min::NonNegative)?,
-        arm_margin_mm: checked("arm_margin_mm", arm_margin_mm, Min::NonNegative)?,
-        table_margin_mm: checked("table_margin_mm", table_margin_mm, Min::NonNegative)?,
-        sample_interval_s: checked("sample_interval_s", sample_interval_s, Min::Positive)?,
-        table_z_m: checked("table_z_m", table_z_m, Min::Any)?,
-        max_rounds: max_rounds
-            .map(|r| {
-                usize::try_from(r)
-                    .ok()
-                    .filter(|r| *r >= 1)
-                    .ok_or_else(|| sched_param("max_rounds", format!("must be >= 1, got {r}")))
-            })
-            .transpose()?,
-        single_arm,
-        arms: arms
-            .map(|a| {
-                Arms::parse(a).ok_or_else(|| {
-                    sched_param(
-                        "arms",
-                        format!("must be 'auto', 'both', 'left' or 'right', got {a:?}"),
-                    )
-                })
-            })
-            .transpose()?,
+    let overrides: RunOverrides = match params {
+        Some(kwargs) => pythonize::depythonize(kwargs.as_any())
+            .map_err(|e| PyTypeError::new_err(format!("schedule(): {e}")))?,
+        None => RunOverrides::default(),
     };
     let placement = place(py, cell)?;
-    let params = given.apply(&placement);
+    let params = overrides
+        .apply(RunParams::for_placement(&placement))
+        .map_err(|e| sched_err(e, None))?;
     let inner = &plan.get().inner;
     let run = py
         .detach(|| ld_sched::run(inner, &placement, &params))

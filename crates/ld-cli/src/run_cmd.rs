@@ -58,8 +58,8 @@ pub struct RunArgs {
     /// Which arms draw: `both` (each its half), `auto` (both, unless one arm alone would
     /// finish sooner: then that arm), `left` or `right` (that arm draws everything, the
     /// other stays parked at its rack).
-    #[arg(long, default_value = "both", value_parser = ["auto", "both", "left", "right"])]
-    pub arms: String,
+    #[arg(long, default_value_t = Arms::Both)]
+    pub arms: Arms,
 }
 
 fn bad(e: SchedError) -> anyhow::Error {
@@ -83,19 +83,17 @@ pub fn run_run(args: &RunArgs, interactive: bool) -> anyhow::Result<()> {
         )
         .into());
     }
-    if let Some(hz) = args.trace_hz
-        && !(hz.is_finite() && hz > 0.0)
-    {
-        return Err(BadInput(format!("--trace-hz must be > 0 (got {hz})")).into());
-    }
-    let arms = Arms::parse(&args.arms).ok_or_else(|| {
-        BadInput(format!(
-            "--arms: auto, both, left or right (got {})",
-            args.arms
-        ))
+    let trace = TraceParams::at_rate(args.trace_hz).map_err(|e| match e {
+        SchedError::Param { reason, .. } => BadInput(format!("--trace-hz: {reason}")).into(),
+        other => bad(other),
     })?;
     let t0 = Instant::now();
     let (_cell, placement) = load_cell(args.cell.as_ref())?;
+    let mut params = RunParams::for_placement(&placement);
+    params.sched.centre_band_mm = args.centre_band_mm;
+    params.single_arm = !args.no_single_arm;
+    params.arms = args.arms;
+    params.validate().map_err(bad)?;
     let staging = Staging::new(&args.out)?;
     let mut plan_summary = serde_json::Value::Null;
     let plan = match (&args.plan.scene, &args.plan.input) {
@@ -111,24 +109,12 @@ pub fn run_run(args: &RunArgs, interactive: bool) -> anyhow::Result<()> {
 
     let t1 = Instant::now();
     let sp = spinner(interactive, "schedule");
-    let mut params = RunParams::for_placement(&placement);
-    params.sched.centre_band_mm = args.centre_band_mm;
-    params.single_arm = !args.no_single_arm;
-    params.arms = arms;
     let run = ld_sched::run(&plan, &placement, &params).map_err(bad)?;
     sp.finish_and_clear();
     let t_sched = t1.elapsed();
 
     let t2 = Instant::now();
     let sp = spinner(interactive, "run.mcap");
-    let trace = match args.trace_hz {
-        Some(hz) => TraceParams {
-            rate_hz: hz,
-            max_ticks: usize::MAX,
-            ..TraceParams::default()
-        },
-        None => TraceParams::default(),
-    };
     let mcap_path = staging.path("run.mcap");
     let file = std::fs::File::create(&mcap_path)
         .map_err(|e| BadInput(format!("cannot write {}: {e}", mcap_path.display())))?;
@@ -177,8 +163,8 @@ pub fn run_run(args: &RunArgs, interactive: bool) -> anyhow::Result<()> {
             println!("{summary}");
         }
     } else {
-        let who = match s.arms.as_str() {
-            "both" => "two arms".to_owned(),
+        let who = match s.arms {
+            Arms::Both => "two arms".to_owned(),
             one => format!("the {one} arm alone"),
         };
         eprintln!(
@@ -190,13 +176,13 @@ pub fn run_run(args: &RunArgs, interactive: bool) -> anyhow::Result<()> {
             s.pen_changes.left,
             s.pen_changes.right
         );
-        if s.arms != "both"
+        if s.arms != Arms::Both
             && let Some(two) = s.two_arm_makespan_s
         {
             eprintln!(
                 "  (both arms would take {two:.0} s here: they get in each other's way; --arms both to use them anyway)"
             );
-        } else if s.arms == "both" && s.single_arm_makespan_s < s.makespan_s {
+        } else if s.arms == Arms::Both && s.single_arm_makespan_s < s.makespan_s {
             eprintln!("  (one arm alone would be faster on this cell: --arms auto draws with it)");
         }
         eprintln!(

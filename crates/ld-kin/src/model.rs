@@ -736,11 +736,7 @@ mod tests {
         let l = m.limits();
         assert!((l.upper_rad[2] - PI).abs() < 1e-12);
         assert!((l.upper_rad[0] - std::f64::consts::TAU).abs() < 1e-12);
-        assert!(
-            l.velocity_rad_s
-                .iter()
-                .all(|v| (v - PI).abs() < 1e-12)
-        );
+        assert!(l.velocity_rad_s.iter().all(|v| (v - PI).abs() < 1e-12));
         // every moving link has collision geometry
         assert!(m.links()[..7].iter().all(|l| !l.collision.is_empty()));
     }

@@ -17,6 +17,8 @@
 //! the other arm waits for; [`crate::urscript`] turns them into calls to `ld_sync(done,
 //! need)`, which a small coordinator (`python -m ldcore.sync`) answers over TCP.
 
+use ld_kin::PerArm;
+
 use crate::timeline::{ArmTimeline, Timeline};
 
 /// One window of an arm's timeline, in planned run time.
@@ -81,16 +83,16 @@ pub fn needs(mine: &[Window], theirs: &[Window]) -> Vec<usize> {
         .collect()
 }
 
-/// The sync points of both arms (left, right).
-pub fn sync_points(timeline: &Timeline) -> [Vec<SyncPoint>; 2] {
-    let w = [windows(&timeline.arms[0]), windows(&timeline.arms[1])];
-    let need = [needs(&w[0], &w[1]), needs(&w[1], &w[0])];
-    let mut out: [Vec<SyncPoint>; 2] = [Vec::new(), Vec::new()];
-    for a in 0..2 {
-        let b = 1 - a;
+/// The sync points of both arms.
+pub fn sync_points(timeline: &Timeline) -> PerArm<Vec<SyncPoint>> {
+    let w = PerArm::from_fn(|side| windows(timeline.arm(side)));
+    let need = PerArm::from_fn(|side| needs(&w[side], &w[side.other()]));
+    PerArm::from_fn(|side| {
+        let mine = &w[side];
+        let mut out = Vec::new();
         // counts of this arm that the other arm waits for
-        let mut awaited = vec![false; w[a].len() + 1];
-        for &n in &need[b] {
+        let mut awaited = vec![false; mine.len() + 1];
+        for &n in &need[side.other()] {
             if let Some(x) = awaited.get_mut(n) {
                 *x = true;
             }
@@ -98,10 +100,10 @@ pub fn sync_points(timeline: &Timeline) -> [Vec<SyncPoint>; 2] {
         // nothing to report before the first window
         awaited[0] = false;
         let mut last_need = 0;
-        for (i, win) in w[a].iter().enumerate() {
-            let n = need[a][i];
+        for (i, win) in mine.iter().enumerate() {
+            let n = need[side][i];
             if n > last_need || awaited[i] {
-                out[a].push(SyncPoint {
+                out.push(SyncPoint {
                     window: i,
                     segment: win.segment,
                     zone: win.zone,
@@ -110,17 +112,17 @@ pub fn sync_points(timeline: &Timeline) -> [Vec<SyncPoint>; 2] {
                 last_need = last_need.max(n);
             }
         }
-        if awaited[w[a].len()] {
+        if awaited[mine.len()] {
             // the other arm waits for this arm to finish everything
-            out[a].push(SyncPoint {
-                window: w[a].len(),
-                segment: timeline.arms[a].segments.len(),
+            out.push(SyncPoint {
+                window: mine.len(),
+                segment: timeline.arm(side).segments.len(),
                 zone: 0,
                 need: last_need,
             });
         }
-    }
-    out
+        out
+    })
 }
 
 #[cfg(test)]
@@ -136,14 +138,14 @@ mod tests {
             duration_s: d,
             activity: Activity::Wait,
             path: None,
-            q_start: [0.0; 6],
+            q_start: [0.0; ld_kin::JOINTS],
             shared: false,
             zones: Vec::new(),
         }
     }
 
     fn arm(side: Side, cuts: &[(f64, f64)]) -> ArmTimeline {
-        let mut a = ArmTimeline::new(side, [0.0; 6]);
+        let mut a = ArmTimeline::new(side, [0.0; ld_kin::JOINTS]);
         for &(t0, d) in cuts {
             a.segments.push(seg(t0, d));
         }
@@ -154,16 +156,16 @@ mod tests {
     fn each_window_waits_for_what_ends_before_it() {
         // left: [0,1] [1,3] [3,4]; right: [0,2] [2,2.5] [2.5,5]
         let t = Timeline {
-            arms: [
+            arms: PerArm::new(
                 arm(Side::Left, &[(0.0, 1.0), (1.0, 2.0), (3.0, 1.0)]),
                 arm(Side::Right, &[(0.0, 2.0), (2.0, 0.5), (2.5, 2.5)]),
-            ],
+            ),
         };
-        let wl = windows(&t.arms[0]);
-        let wr = windows(&t.arms[1]);
+        let wl = windows(&t.arms.left);
+        let wr = windows(&t.arms.right);
         assert_eq!(needs(&wl, &wr), vec![0, 0, 2]);
         assert_eq!(needs(&wr, &wl), vec![0, 1, 1]);
-        let [l, r] = sync_points(&t);
+        let PerArm { left: l, right: r } = sync_points(&t);
         // left: window 1 is awaited by the right (need 1), window 2 needs 2
         assert_eq!(
             l.iter().map(|p| (p.window, p.need)).collect::<Vec<_>>(),

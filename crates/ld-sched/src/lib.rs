@@ -20,8 +20,10 @@ pub mod verify;
 pub mod zones;
 
 pub use error::{Result, SchedError};
-pub use run::{Arms, Run, RunParams, run};
-pub use scheduler::{SchedParams, Schedule, schedule};
+pub use ld_kin::PerArm;
+pub use run::{Arms, Run, RunOverrides, RunParams, SingleArm, run};
+pub use scheduler::{SchedParams, Schedule, StrokeTime, schedule};
 pub use summary::Summary;
-pub use timeline::{Activity, ArmTimeline, RackStep, Segment, Timeline};
-pub use verify::{VerifyParams, VerifyReport, verify};
+pub use timeline::{Activity, ArmTimeline, Cursor, RackStep, SampleTimes, Segment, Timeline};
+pub use trace::TraceParams;
+pub use verify::{VerifyParams, VerifyReport, Violation, verify};

@@ -3,7 +3,7 @@
 //! zones its body sweeps ([`crate::zones`]), measured with the capsule model
 //! ([`crate::body`]) in windows of at most [`ZONE_WINDOW_S`].
 
-use ld_kin::{Joints, Motion, Phase, Placement, Pose, Side, TimedPath};
+use ld_kin::{JOINTS, Joints, Motion, PathSample, Phase, Placement, Pose, Side, TimedPath};
 use nalgebra::{Point3, Vector3};
 
 use crate::body::ArmBody;
@@ -42,6 +42,24 @@ pub const ZONE_STEP_RAD: f64 = 0.03;
 
 /// Room a pen-up move leaves to each joint's limits at its end when it can (rad).
 pub const LIMIT_ROOM_RAD: f64 = 1.0;
+
+/// The samples of a path at which the arm's body is measured, with their indices: the first,
+/// the last, and every one where some joint has moved at least [`ZONE_STEP_RAD`] since the
+/// last one measured.
+fn measured(samples: &[PathSample]) -> impl Iterator<Item = (usize, &PathSample)> {
+    let n = samples.len();
+    let mut last: Option<Joints> = None;
+    samples.iter().enumerate().filter(move |(k, s)| {
+        let due = match &last {
+            None => true,
+            Some(l) => k + 1 == n || (0..JOINTS).any(|j| (s.q[j] - l[j]).abs() >= ZONE_STEP_RAD),
+        };
+        if due {
+            last = Some(s.q);
+        }
+        due
+    })
+}
 
 /// A planned, timed motion with the zones it sweeps.
 #[derive(Debug, Clone)]
@@ -134,17 +152,8 @@ impl<'a> ArmPlanner<'a> {
         let n = samples.len();
         let mut zones = Vec::new();
         let mut cur: Option<Zone> = None;
-        let mut last: Option<Joints> = None;
         let mut q_win = samples.first().map(|s| s.q).unwrap_or(self.q);
-        for (k, s) in samples.iter().enumerate() {
-            let due = match &last {
-                None => true,
-                Some(l) => k + 1 == n || (0..6).any(|j| (s.q[j] - l[j]).abs() >= ZONE_STEP_RAD),
-            };
-            if !due {
-                continue;
-            }
-            last = Some(s.q);
+        for (k, s) in measured(samples) {
             let t = timed.times_s.get(k).copied().unwrap_or(0.0);
             self.body
                 .capsules_into(self.placement, &s.q, &mut self.caps);
@@ -153,7 +162,7 @@ impl<'a> ArmPlanner<'a> {
                 Some(z) => {
                     z.add_pose(&self.cuts, &self.caps);
                     z.t1_s = t;
-                    let moved = (0..6).any(|j| (s.q[j] - q_win[j]).abs() >= ZONE_WINDOW_RAD);
+                    let moved = (0..JOINTS).any(|j| (s.q[j] - q_win[j]).abs() >= ZONE_WINDOW_RAD);
                     if (t - z.t0_s >= ZONE_WINDOW_S || moved) && k + 1 < n {
                         zones.extend(cur.take());
                         cur = Some(Zone::of_pose(&self.cuts, &self.caps, t, t));
@@ -236,17 +245,7 @@ impl<'a> ArmPlanner<'a> {
     /// least [`TABLE_MARGIN_MM`] above the table along `path`.
     fn clear_of_table(&mut self, path: &ld_kin::JointPath) -> bool {
         let z = self.placement.cell().canvas.origin_m[2] + TABLE_MARGIN_MM * 1e-3;
-        let n = path.samples.len();
-        let mut last: Option<Joints> = None;
-        for (k, s) in path.samples.iter().enumerate() {
-            let due = match &last {
-                None => true,
-                Some(l) => k + 1 == n || (0..6).any(|j| (s.q[j] - l[j]).abs() >= ZONE_STEP_RAD),
-            };
-            if !due {
-                continue;
-            }
-            last = Some(s.q);
+        for (_, s) in measured(&path.samples) {
             self.body
                 .capsules_into(self.placement, &s.q, &mut self.caps);
             for (c, part) in self.caps.iter().zip(&self.body.parts) {
@@ -264,7 +263,7 @@ impl<'a> ArmPlanner<'a> {
         let Some(q) = q else { return false };
         let l = self.placement.arm(self.side).model.limits();
         // joints that turn more than once round (±2π): a line can wind them up
-        (0..6).any(|j| {
+        (0..JOINTS).any(|j| {
             l.upper_rad[j] - l.lower_rad[j] > std::f64::consts::TAU + 1e-9
                 && (q[j] < l.lower_rad[j] + LIMIT_ROOM_RAD
                     || q[j] > l.upper_rad[j] - LIMIT_ROOM_RAD)

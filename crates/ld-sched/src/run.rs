@@ -4,12 +4,17 @@
 //! other's way so much that one arm alone would finish sooner is drawn by that arm alone, the
 //! other parked at its rack.
 
+use std::fmt;
+use std::str::FromStr;
+
 use ld_core::Plan;
 use ld_kin::{Placement, Side};
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
-use crate::error::Result;
+use crate::error::{Result, SchedError};
 use crate::scheduler::{Overrides, SchedParams, Schedule, schedule, single_arm_makespan};
 use crate::summary::Summary;
+use crate::timeline::Activity;
 use crate::verify::{VerifyParams, VerifyReport, verify};
 
 /// Which arms draw.
@@ -28,25 +33,89 @@ pub enum Arms {
 }
 
 impl Arms {
-    /// Parses `auto`, `both`, `left` or `right`.
-    pub fn parse(s: &str) -> Option<Self> {
-        match s {
-            "auto" => Some(Self::Auto),
-            "both" => Some(Self::Both),
-            "left" => Some(Self::Left),
-            "right" => Some(Self::Right),
-            _ => None,
+    /// Every choice, in the order the help lists them.
+    pub const ALL: [Arms; 4] = [Arms::Auto, Arms::Both, Arms::Left, Arms::Right];
+
+    /// The arm that draws everything, if one does.
+    pub fn alone(self) -> Option<Side> {
+        match self {
+            Self::Left => Some(Side::Left),
+            Self::Right => Some(Side::Right),
+            Self::Auto | Self::Both => None,
         }
     }
 
-    /// The name [`Arms::parse`] reads.
-    pub fn name(self) -> &'static str {
-        match self {
+    /// `Both` for `None`, else the arm that drew alone.
+    pub fn drawn_by(alone: Option<Side>) -> Self {
+        match alone {
+            None => Self::Both,
+            Some(Side::Left) => Self::Left,
+            Some(Side::Right) => Self::Right,
+        }
+    }
+}
+
+impl fmt::Display for Arms {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
             Self::Auto => "auto",
             Self::Both => "both",
             Self::Left => "left",
             Self::Right => "right",
-        }
+        })
+    }
+}
+
+impl FromStr for Arms {
+    type Err = String;
+
+    /// `auto`, `both`, `left` or `right`.
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Self::ALL
+            .into_iter()
+            .find(|a| a.to_string() == s)
+            .ok_or_else(|| format!("must be one of auto, both, left, right (got '{s}')"))
+    }
+}
+
+/// As its name (`"both"`).
+impl Serialize for Arms {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.collect_str(self)
+    }
+}
+
+/// `SchedError::Param` unless `value` is a finite number.
+pub(crate) fn finite(name: &'static str, value: f64) -> Result<()> {
+    if value.is_finite() {
+        Ok(())
+    } else {
+        Err(out_of_range(name, "a finite number", value))
+    }
+}
+
+/// `SchedError::Param` unless `value` is a finite number ≥ 0.
+pub(crate) fn non_negative(name: &'static str, value: f64) -> Result<()> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(out_of_range(name, "a finite number ≥ 0", value))
+    }
+}
+
+/// `SchedError::Param` unless `value` is a finite number > 0.
+pub(crate) fn positive(name: &'static str, value: f64) -> Result<()> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(out_of_range(name, "a finite number > 0", value))
+    }
+}
+
+fn out_of_range(name: &'static str, what: &str, value: f64) -> SchedError {
+    SchedError::Param {
+        name,
+        reason: format!("must be {what} (got {value})"),
     }
 }
 
@@ -76,6 +145,123 @@ impl RunParams {
             single_arm: true,
         }
     }
+
+    /// Every range rule of a run's parameters: `SchedError::Param` naming the first one out
+    /// of range (the scheduler's, then verification's, then `max_rounds` ≥ 1).
+    pub fn validate(&self) -> Result<()> {
+        self.sched.validate()?;
+        self.verify.validate()?;
+        if self.max_rounds < 1 {
+            return Err(SchedError::Param {
+                name: "max_rounds",
+                reason: format!("must be ≥ 1 (got {})", self.max_rounds),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Run parameters by name, each optional (what a caller changes from the cell's defaults);
+/// unknown names are refused. The names are the bindings' keywords: `centre_band_mm`,
+/// `clearance_mm`, `arm_margin_mm`, `table_margin_mm`, `sample_interval_s`, `table_z_m`,
+/// `max_rounds`, `single_arm`, `arms`. From a [`RunParams`] every one is set.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunOverrides {
+    /// [`SchedParams::centre_band_mm`].
+    pub centre_band_mm: Option<f64>,
+    /// [`SchedParams::clearance_mm`].
+    pub clearance_mm: Option<f64>,
+    /// [`VerifyParams::arm_margin_mm`].
+    pub arm_margin_mm: Option<f64>,
+    /// [`VerifyParams::table_margin_mm`].
+    pub table_margin_mm: Option<f64>,
+    /// [`VerifyParams::sample_interval_s`].
+    pub sample_interval_s: Option<f64>,
+    /// [`VerifyParams::table_z_m`].
+    pub table_z_m: Option<f64>,
+    /// [`RunParams::max_rounds`] (signed, so that a negative count is named as out of range).
+    pub max_rounds: Option<i64>,
+    /// [`RunParams::single_arm`] (a boolean, not anything with a truth value).
+    #[serde(default, deserialize_with = "strict_bool")]
+    pub single_arm: Option<bool>,
+    /// [`RunParams::arms`], by name (`auto`, `both`, `left`, `right`).
+    pub arms: Option<String>,
+}
+
+impl RunOverrides {
+    /// `params` with the values given here put in, validated ([`RunParams::validate`]).
+    pub fn apply(&self, mut params: RunParams) -> Result<RunParams> {
+        let set = |slot: &mut f64, v: Option<f64>| {
+            if let Some(v) = v {
+                *slot = v;
+            }
+        };
+        set(&mut params.sched.centre_band_mm, self.centre_band_mm);
+        set(&mut params.sched.clearance_mm, self.clearance_mm);
+        set(&mut params.verify.arm_margin_mm, self.arm_margin_mm);
+        set(&mut params.verify.table_margin_mm, self.table_margin_mm);
+        set(&mut params.verify.sample_interval_s, self.sample_interval_s);
+        set(&mut params.verify.table_z_m, self.table_z_m);
+        if let Some(r) = self.max_rounds {
+            params.max_rounds = usize::try_from(r).map_err(|_| SchedError::Param {
+                name: "max_rounds",
+                reason: format!("must be ≥ 1 (got {r})"),
+            })?;
+        }
+        if let Some(s) = self.single_arm {
+            params.single_arm = s;
+        }
+        if let Some(a) = &self.arms {
+            params.arms = a.parse().map_err(|reason| SchedError::Param {
+                name: "arms",
+                reason,
+            })?;
+        }
+        params.validate()?;
+        Ok(params)
+    }
+}
+
+impl From<&RunParams> for RunOverrides {
+    fn from(p: &RunParams) -> Self {
+        Self {
+            centre_band_mm: Some(p.sched.centre_band_mm),
+            clearance_mm: Some(p.sched.clearance_mm),
+            arm_margin_mm: Some(p.verify.arm_margin_mm),
+            table_margin_mm: Some(p.verify.table_margin_mm),
+            sample_interval_s: Some(p.verify.sample_interval_s),
+            table_z_m: Some(p.verify.table_z_m),
+            max_rounds: Some(i64::try_from(p.max_rounds).unwrap_or(i64::MAX)),
+            single_arm: Some(p.single_arm),
+            arms: Some(p.arms.to_string()),
+        }
+    }
+}
+
+/// An optional boolean that only a boolean fills (some deserializers give any value's truth
+/// value when asked for a `bool`).
+fn strict_bool<'de, D: Deserializer<'de>>(deserializer: D) -> Result<Option<bool>, D::Error> {
+    struct Visitor;
+    impl<'de> serde::de::Visitor<'de> for Visitor {
+        type Value = Option<bool>;
+        fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+            f.write_str("a boolean or nothing")
+        }
+        fn visit_bool<E: serde::de::Error>(self, v: bool) -> Result<Self::Value, E> {
+            Ok(Some(v))
+        }
+        fn visit_none<E: serde::de::Error>(self) -> Result<Self::Value, E> {
+            Ok(None)
+        }
+        fn visit_unit<E: serde::de::Error>(self) -> Result<Self::Value, E> {
+            Ok(None)
+        }
+        fn visit_some<D: Deserializer<'de>>(self, d: D) -> Result<Self::Value, D::Error> {
+            d.deserialize_any(self)
+        }
+    }
+    deserializer.deserialize_option(Visitor)
 }
 
 /// A verified run.
@@ -93,45 +279,72 @@ pub struct Run {
     pub summary: Summary,
 }
 
-/// Schedules and verifies `plan`; an unsafe result after `max_rounds` is an error.
+/// A schedule that verification passed, after the rounds it took.
+#[derive(Debug, Clone)]
+struct Verified {
+    schedule: Schedule,
+    report: VerifyReport,
+    rounds: usize,
+    serialised: usize,
+}
+
+/// The single-arm comparison: how long one arm drawing everything takes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SingleArm {
+    /// Makespan (s; NaN when not computed).
+    pub makespan_s: f64,
+    /// How it was found.
+    pub method: String,
+    /// The arm, if one arm alone can draw it all.
+    pub side: Option<Side>,
+}
+
+impl SingleArm {
+    fn not_computed() -> Self {
+        Self {
+            makespan_s: f64::NAN,
+            method: "not computed".into(),
+            side: None,
+        }
+    }
+}
+
+/// Schedules and verifies `plan`; an unsafe result after `max_rounds` is an error, and so
+/// is a parameter out of range ([`RunParams::validate`]).
 pub fn run(plan: &Plan, placement: &Placement, params: &RunParams) -> Result<Run> {
-    let only = match params.arms {
-        Arms::Left => Some(Side::Left),
-        Arms::Right => Some(Side::Right),
-        Arms::Auto | Arms::Both => None,
-    };
+    params.validate()?;
+    let only = params.arms.alone();
     let verified = rounds(plan, placement, params, only)?;
     let single = if params.single_arm {
-        single_arm(plan, placement, &verified.0)
+        single_arm(plan, placement, &verified.schedule)
     } else {
-        (f64::NAN, "not computed".into(), None)
+        SingleArm::not_computed()
     };
-    let two_arm_makespan_s = (only.is_none()).then(|| verified.0.timeline.makespan_s());
+    let two_arm_makespan_s = only
+        .is_none()
+        .then(|| verified.schedule.timeline.makespan_s());
     let mut chosen = verified;
     let mut drawn_by = only;
     if params.arms == Arms::Auto
-        && let Some(side) = single.2
-        && single.0 < chosen.0.timeline.makespan_s()
+        && let Some(side) = single.side
+        && single.makespan_s < chosen.schedule.timeline.makespan_s()
     {
         // one arm alone is faster: schedule that (if it cannot be made safe, both arms draw)
         if let Ok(alone) = rounds(plan, placement, params, Some(side))
-            && alone.0.timeline.makespan_s() < chosen.0.timeline.makespan_s()
+            && alone.schedule.timeline.makespan_s() < chosen.schedule.timeline.makespan_s()
         {
             chosen = alone;
             drawn_by = Some(side);
         }
     }
-    let (schedule, report, rounds, serialised) = chosen;
-    let summary = Summary::new(
-        plan,
-        placement,
-        &schedule,
-        &report,
-        (single.0, &single.1),
+    let Verified {
+        schedule,
+        report,
         rounds,
         serialised,
-    )
-    .with_arms(drawn_by, two_arm_makespan_s);
+    } = chosen;
+    let summary = Summary::new(placement, &schedule, &report, &single, rounds, serialised)
+        .with_arms(Arms::drawn_by(drawn_by), two_arm_makespan_s);
     Ok(Run {
         schedule,
         report,
@@ -147,7 +360,7 @@ fn rounds(
     placement: &Placement,
     params: &RunParams,
     only: Option<Side>,
-) -> Result<(Schedule, VerifyReport, usize, usize)> {
+) -> Result<Verified> {
     let mut overrides = Overrides {
         shared: vec![false; plan.strokes.len()],
         extra_mm: vec![0.0; plan.strokes.len()],
@@ -156,30 +369,38 @@ fn rounds(
     let mut rounds = 0;
     loop {
         rounds += 1;
-        let sched = schedule(plan, placement, &params.sched, &overrides)?;
-        let report = verify(&sched.timeline, placement, &params.verify)?;
+        let schedule = schedule(plan, placement, &params.sched, &overrides)?;
+        let report = verify(&schedule.timeline, placement, &params.verify)?;
         let serialised = overrides.shared.iter().filter(|s| **s).count();
         if report.worst.is_none() {
-            return Ok((sched, report, rounds, serialised));
+            return Ok(Verified {
+                schedule,
+                report,
+                rounds,
+                serialised,
+            });
         }
         if rounds >= params.max_rounds.max(1) || report.offending_strokes.is_empty() {
             report.check(rounds)?;
         }
-        for &s in &report.offending_strokes {
-            if let (Some(sh), Some(ex)) =
-                (overrides.shared.get_mut(s), overrides.extra_mm.get_mut(s))
-            {
-                *sh = true;
-                *ex += 0.5 * params.verify.arm_margin_mm.max(params.sched.clearance_mm);
-            }
+        serialise(&mut overrides, &report, params);
+    }
+}
+
+/// The strokes verification flagged become shared (drawn while the other arm stands still)
+/// and get half the margin more clearance.
+fn serialise(overrides: &mut Overrides, report: &VerifyReport, params: &RunParams) {
+    for &s in &report.offending_strokes {
+        if let (Some(sh), Some(ex)) = (overrides.shared.get_mut(s), overrides.extra_mm.get_mut(s)) {
+            *sh = true;
+            *ex += 0.5 * params.verify.arm_margin_mm.max(params.sched.clearance_mm);
         }
     }
 }
 
-/// Single-arm makespan, how it was found, and the arm (if one arm alone can draw it all):
-/// the faster of the two arms alone, else (no arm reaches the whole canvas) the two arms'
-/// motions run one at a time.
-fn single_arm(plan: &Plan, placement: &Placement, sched: &Schedule) -> (f64, String, Option<Side>) {
+/// The single-arm comparison: the faster of the two arms alone, else (no arm reaches the
+/// whole canvas) the two arms' motions run one at a time.
+fn single_arm(plan: &Plan, placement: &Placement, sched: &Schedule) -> SingleArm {
     let mut best: Option<(f64, Side)> = None;
     for side in Side::BOTH {
         if let Some(t) = single_arm_makespan(plan, placement, side)
@@ -189,20 +410,25 @@ fn single_arm(plan: &Plan, placement: &Placement, sched: &Schedule) -> (f64, Str
         }
     }
     if let Some((t, side)) = best {
-        return (t, format!("{side} arm alone"), Some(side));
+        return SingleArm {
+            makespan_s: t,
+            method: format!("{side} arm alone"),
+            side: Some(side),
+        };
     }
     let busy: f64 = sched
         .timeline
         .arms
         .iter()
-        .flat_map(|a| a.segments.iter())
-        .filter(|s| s.moving() && !matches!(s.activity, crate::timeline::Activity::Retreat))
+        .flat_map(|(_, a)| a.segments.iter())
+        .filter(|s| s.moving() && !matches!(s.activity, Activity::Retreat))
         .map(|s| s.duration_s)
         .sum();
-    (
-        busy,
-        "serial: each arm's own motions, one arm at a time (no arm reaches the whole canvas)"
-            .into(),
-        None,
-    )
+    SingleArm {
+        makespan_s: busy,
+        method:
+            "serial: each arm's own motions, one arm at a time (no arm reaches the whole canvas)"
+                .into(),
+        side: None,
+    }
 }

@@ -30,12 +30,13 @@
 use std::collections::VecDeque;
 
 use ld_core::Plan;
-use ld_kin::{Placement, Side};
+use ld_kin::{Joints, PerArm, Placement, Side};
 use nalgebra::Point3;
 
 use crate::assignment::{Assignment, assign};
 use crate::error::{Result, SchedError};
 use crate::moves::{ArmPlanner, PlannedMove};
+use crate::run::non_negative;
 use crate::timeline::{Activity, ArmTimeline, Segment, Timeline};
 use crate::zones::Zone;
 
@@ -58,6 +59,22 @@ impl SchedParams {
             clearance_mm: placement.cell().safety.arm_margin_mm + 10.0,
         }
     }
+
+    /// `SchedError::Param` naming the first parameter out of range: both are finite numbers
+    /// ≥ 0.
+    pub fn validate(&self) -> Result<()> {
+        non_negative("centre_band_mm", self.centre_band_mm)?;
+        non_negative("clearance_mm", self.clearance_mm)
+    }
+}
+
+/// When a stroke's drawing motion (descend, approach, draw, lift) runs.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StrokeTime {
+    /// Start (s from the start of the run).
+    pub start_s: f64,
+    /// End (s).
+    pub end_s: f64,
 }
 
 /// The scheduled run.
@@ -67,12 +84,19 @@ pub struct Schedule {
     pub timeline: Timeline,
     /// Per stroke: which arm, shared or not (after any serialising by verification).
     pub assignments: Vec<Assignment>,
-    /// Per stroke: start and end of its drawing motion (s).
-    pub stroke_times_s: Vec<(f64, f64)>,
-    /// Pen changes (pens picked) per arm (left, right).
-    pub pen_changes: [usize; 2],
+    /// Per stroke: when its drawing motion runs.
+    pub stroke_times_s: Vec<StrokeTime>,
+    /// Pen changes (pens picked) per arm.
+    pub pen_changes: PerArm<usize>,
     /// Retreats per arm.
-    pub retreats: [usize; 2],
+    pub retreats: PerArm<usize>,
+}
+
+/// A motion of a job: its start (s from the job's start) and duration (s).
+#[derive(Debug, Clone, Copy)]
+struct MotionWindow {
+    start_s: f64,
+    duration_s: f64,
 }
 
 /// One job (pen change, travel, stroke — or a retreat) as it asks for the shared space: the
@@ -81,8 +105,8 @@ pub struct Schedule {
 struct Job {
     /// Zones of the motions, then the parking place after them (open-ended).
     zones: Vec<Zone>,
-    /// Time windows of the motions (start, duration).
-    motions: Vec<(f64, f64)>,
+    /// When its motions run.
+    motions: Vec<MotionWindow>,
     shared: bool,
     extra_mm: f64,
 }
@@ -94,7 +118,10 @@ impl Job {
         let mut off = 0.0;
         for m in moves {
             let d = m.timed.duration_s();
-            motions.push((off, d));
+            motions.push(MotionWindow {
+                start_s: off,
+                duration_s: d,
+            });
             zones.extend(m.zones.iter().map(|z| z.at(off + z.t0_s, off + z.t1_s)));
             off += d;
         }
@@ -116,32 +143,42 @@ struct Pending {
     /// The stroke it draws (`None`: putting the pen back and going home).
     stroke: Option<usize>,
     /// The planner's state before it was planned (to plan it again after a retreat).
-    q_before: ld_kin::Joints,
+    q_before: Joints,
     holding_before: Option<usize>,
     pen_change: bool,
 }
 
-fn other(side: Side) -> Side {
-    match side {
-        Side::Left => Side::Right,
-        Side::Right => Side::Left,
-    }
-}
-
 const EPS_S: f64 = 1e-12;
 
-struct State<'a> {
-    planners: [ArmPlanner<'a>; 2],
-    timelines: [ArmTimeline; 2],
-    /// extra clearance of each segment (parallel to `timelines[i].segments`)
-    extras: [Vec<f64>; 2],
+/// What has been granted so far: both arms' timelines, the reservations their segments
+/// hold, and where each arm stands after its last granted segment.
+struct Reservations<'a> {
+    planners: PerArm<ArmPlanner<'a>>,
+    timelines: PerArm<ArmTimeline>,
+    /// extra clearance of each segment (parallel to `timelines[side].segments`)
+    extras: PerArm<Vec<f64>>,
     /// where each arm stands after its last granted segment
-    parked: [Zone; 2],
+    parked: PerArm<Zone>,
     clearance_mm: f64,
-    retreats: [usize; 2],
+    retreats: PerArm<usize>,
 }
 
-impl State<'_> {
+impl<'a> Reservations<'a> {
+    /// Both arms parked, nothing granted.
+    fn new(placement: &'a Placement, canvas_px: [f64; 2], clearance_mm: f64) -> Result<Self> {
+        let mut planners = PerArm::try_from_fn(|side| ArmPlanner::new(placement, side, canvas_px))?;
+        let q0 = PerArm::from_fn(|side| planners[side].q);
+        let parked = PerArm::from_fn(|side| planners[side].zone_at(&q0[side], 0.0, 0.0));
+        Ok(Self {
+            timelines: PerArm::from_fn(|side| ArmTimeline::new(side, q0[side])),
+            planners,
+            extras: PerArm::default(),
+            parked,
+            clearance_mm,
+            retreats: PerArm::default(),
+        })
+    }
+
     /// The earliest start ≥ the arm's end such that none of the job's zones meets a zone of
     /// the other arm that overlaps it in time with less than the clearance between them (and
     /// a shared job overlaps no motion of the other arm, nor a job any shared motion). Only
@@ -150,18 +187,17 @@ impl State<'_> {
     /// everything granted later in time too. `None` if the job meets the other arm's parking
     /// place after its last granted segment: that arm must make room first.
     fn earliest_start(&self, side: Side, job: &Job) -> Option<f64> {
-        let a = side.index();
-        let b = other(side).index();
-        let t_a = self.timelines[a].end_s();
-        let t_b = self.timelines[b].end_s();
-        let segs = &self.timelines[b].segments;
+        let other = side.other();
+        let t_a = self.timelines[side].end_s();
+        let t_b = self.timelines[other].end_s();
+        let segs = &self.timelines[other].segments;
         let first = segs.partition_point(|x| x.t1_s() <= t_a);
         let mut s = t_a;
         loop {
             let before = s;
             for w in &job.zones {
                 let (w0, w1) = (s + w.t0_s, s + w.t1_s);
-                for (seg, extra) in segs[first..].iter().zip(&self.extras[b][first..]) {
+                for (seg, extra) in segs[first..].iter().zip(&self.extras[other][first..]) {
                     if seg.t1_s() <= w0 + EPS_S {
                         continue;
                     }
@@ -181,13 +217,13 @@ impl State<'_> {
                 }
                 if w1 > t_b + EPS_S {
                     let need_m = 1e-3 * (self.clearance_mm + job.extra_mm);
-                    if !w.clear_of(&self.parked[b], need_m) {
+                    if !w.clear_of(&self.parked[other], need_m) {
                         return None;
                     }
                 }
             }
-            for &(off, d) in &job.motions {
-                let (w0, w1) = (s + off, s + off + d);
+            for m in &job.motions {
+                let (w0, w1) = (s + m.start_s, s + m.start_s + m.duration_s);
                 for seg in &segs[first..] {
                     if seg.t1_s() <= w0 + EPS_S {
                         continue;
@@ -196,7 +232,7 @@ impl State<'_> {
                         break;
                     }
                     if seg.moving() && (job.shared || seg.shared) {
-                        s = s.max(seg.t1_s() - off);
+                        s = s.max(seg.t1_s() - m.start_s);
                     }
                 }
             }
@@ -230,27 +266,27 @@ impl State<'_> {
     /// Moves `side` out of the way of `job` (a job of the other arm that meets where `side`
     /// stands), if it can.
     fn retreat_for(&mut self, side: Side, job: &Job) -> Result<bool> {
-        let a = side.index();
-        let b = other(side).index();
         let need_m = 1e-3 * (self.clearance_mm + job.extra_mm);
-        let avoid = self.parked[b].clone();
-        let Some(mv) = self.planners[a].retreat(&job.zones, &avoid, need_m)? else {
+        let avoid = self.parked[side.other()].clone();
+        let Some(mv) = self.planners[side].retreat(&job.zones, &avoid, need_m)? else {
             return Ok(false);
         };
         let q_end = mv.timed.q_at(mv.timed.duration_s());
-        let parked = self.planners[a].zone_at(&q_end, 0.0, 0.0);
+        let parked = self.planners[side].zone_at(&q_end, 0.0, 0.0);
         let moves = vec![mv];
         let retreat = Job::new(&moves, parked.clone(), false, 0.0);
         let Some(s) = self.earliest_start(side, &retreat) else {
             // not placed: the arm stays where it was
-            self.planners[a].q = self.timelines[a].q_end();
+            self.planners[side].q = self.timelines[side].q_end();
             return Ok(false);
         };
         self.commit(side, moves, s, false, 0.0, parked);
-        self.retreats[a] += 1;
+        self.retreats[side] += 1;
         Ok(true)
     }
 
+    /// Appends `moves` to `side`'s timeline from `s` (after a wait if `s` is later than the
+    /// arm's end), holding their reservations.
     fn commit(
         &mut self,
         side: Side,
@@ -260,12 +296,11 @@ impl State<'_> {
         extra_mm: f64,
         parked_after: Zone,
     ) {
-        let a = side.index();
-        let t_a = self.timelines[a].end_s();
-        let q_now = self.timelines[a].q_end();
+        let t_a = self.timelines[side].end_s();
+        let q_now = self.timelines[side].q_end();
         if s > t_a + 1e-9 {
-            let zone = self.parked[a].at(0.0, s - t_a);
-            self.timelines[a].segments.push(Segment {
+            let zone = self.parked[side].at(0.0, s - t_a);
+            self.timelines[side].segments.push(Segment {
                 t0_s: t_a,
                 duration_s: s - t_a,
                 activity: Activity::Wait,
@@ -274,13 +309,13 @@ impl State<'_> {
                 shared: false,
                 zones: vec![zone],
             });
-            self.extras[a].push(0.0);
+            self.extras[side].push(0.0);
         }
         let mut t = s;
         for m in moves {
             let d = m.timed.duration_s();
             let q_start = m.timed.q_at(0.0);
-            self.timelines[a].segments.push(Segment {
+            self.timelines[side].segments.push(Segment {
                 t0_s: t,
                 duration_s: d,
                 activity: m.activity,
@@ -289,10 +324,10 @@ impl State<'_> {
                 shared,
                 zones: m.zones,
             });
-            self.extras[a].push(extra_mm);
+            self.extras[side].push(extra_mm);
             t += d;
         }
-        self.parked[a] = parked_after;
+        self.parked[side] = parked_after;
     }
 }
 
@@ -361,6 +396,298 @@ pub struct Overrides {
     pub only: Option<Side>,
 }
 
+/// A job granted: whose, and what it did.
+#[derive(Debug, Clone, Copy)]
+struct Grant {
+    side: Side,
+    stroke: Option<usize>,
+    pen_change: bool,
+}
+
+/// The scheduling loop's state: the reservations, each arm's queue of strokes and its next
+/// job, and how the last steps went.
+struct Scheduler<'p, 'a> {
+    plan: &'p Plan,
+    overrides: &'p Overrides,
+    assignments: Vec<Assignment>,
+    res: Reservations<'a>,
+    /// Each arm's strokes not yet planned, in plan order.
+    queues: PerArm<VecDeque<usize>>,
+    /// Each arm's number of strokes.
+    totals: PerArm<usize>,
+    /// Each arm's next job, planned but not granted.
+    pending: PerArm<Option<Pending>>,
+    /// The arm's way home has been planned (it has no job after it).
+    home_planned: PerArm<bool>,
+    pen_changes: PerArm<usize>,
+    stroke_times: Vec<StrokeTime>,
+    /// Steps in a row that granted no job.
+    stalls: usize,
+    /// The arm that was not first to ask may go first, even if it is further through its
+    /// strokes (set after the first arm made room for it, or when no arm can make room).
+    let_other_go: bool,
+}
+
+impl<'p, 'a> Scheduler<'p, 'a> {
+    /// Assigns the strokes, checks the racks and parks both arms.
+    fn new(
+        plan: &'p Plan,
+        placement: &'a Placement,
+        params: &SchedParams,
+        overrides: &'p Overrides,
+    ) -> Result<Self> {
+        if plan.strokes.is_empty() {
+            return Err(SchedError::Plan {
+                reason: "no strokes".into(),
+            });
+        }
+        params.validate()?;
+        let mut assignments = assign(plan, placement, params.centre_band_mm)?;
+        for (i, a) in assignments.iter_mut().enumerate() {
+            if overrides.shared.get(i).copied().unwrap_or(false) {
+                a.shared = true;
+            }
+            if let Some(side) = overrides.only {
+                a.side = side;
+                a.shared = false;
+            }
+        }
+        check_racks(plan, placement, &assignments)?;
+        let canvas_px = [
+            plan.meta.canvas.width_px as f64,
+            plan.meta.canvas.height_px as f64,
+        ];
+        let mut queues: PerArm<VecDeque<usize>> = PerArm::default();
+        for (i, a) in assignments.iter().enumerate() {
+            queues[a.side].push_back(i);
+        }
+        let res = Reservations::new(placement, canvas_px, params.clearance_mm)?;
+        // the two parking places must be apart
+        let gap_mm = 1e3 * res.parked.left.gap(&res.parked.right);
+        if gap_mm < params.clearance_mm {
+            return Err(SchedError::Param {
+                name: "clearance_mm",
+                reason: format!(
+                    "the arms' parking places above their racks are only {gap_mm:.0} mm apart (need {:.0} mm)",
+                    params.clearance_mm
+                ),
+            });
+        }
+        Ok(Self {
+            plan,
+            overrides,
+            totals: PerArm::from_fn(|side| queues[side].len()),
+            queues,
+            res,
+            pending: PerArm::default(),
+            home_planned: PerArm::default(),
+            pen_changes: PerArm::default(),
+            stroke_times: vec![StrokeTime::default(); plan.strokes.len()],
+            stalls: 0,
+            let_other_go: false,
+            assignments,
+        })
+    }
+
+    /// Grants jobs until both arms are home.
+    fn run(mut self) -> Result<Schedule> {
+        loop {
+            self.plan_next_jobs()?;
+            let Some(first) = self.first_to_ask() else {
+                break;
+            };
+            match self.grant(first) {
+                Some(g) => self.granted(g),
+                None => self.stalled(first)?,
+            }
+        }
+        let retreats = self.res.retreats;
+        Ok(Schedule {
+            timeline: Timeline {
+                arms: self.res.timelines,
+            },
+            assignments: self.assignments,
+            stroke_times_s: self.stroke_times,
+            pen_changes: self.pen_changes,
+            retreats,
+        })
+    }
+
+    /// Both arms' next jobs, planned from the ends of their timelines (an arm that has one
+    /// pending, or is on its way home, keeps it).
+    fn plan_next_jobs(&mut self) -> Result<()> {
+        for side in Side::BOTH {
+            if self.pending[side].is_none() && !self.home_planned[side] {
+                self.pending[side] = self.next_job(side)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// `side`'s next job: pen change (if the colour differs), travel and its next stroke, or
+    /// putting the pen back and going home. `None` if that needs no motion.
+    fn next_job(&mut self, side: Side) -> Result<Option<Pending>> {
+        let planner = &mut self.res.planners[side];
+        let (q_before, holding_before) = (planner.q, planner.holding);
+        let mut moves = Vec::new();
+        let (stroke, pen_change, shared, extra) = match self.queues[side].pop_front() {
+            Some(j) => {
+                let stroke = &self.plan.strokes[j];
+                let from_rack = planner.holding != Some(stroke.color);
+                if from_rack {
+                    planner.pen_change(stroke.color, &mut moves)?;
+                }
+                planner.stroke(j, &points_f64(&stroke.points), from_rack, &mut moves)?;
+                let extra = self.overrides.extra_mm.get(j).copied().unwrap_or(0.0);
+                (Some(j), from_rack, self.assignments[j].shared, extra)
+            }
+            None => {
+                planner.finish_run(&mut moves)?;
+                self.home_planned[side] = true;
+                (None, false, false, 0.0)
+            }
+        };
+        if moves.is_empty() {
+            return Ok(None);
+        }
+        let q_end = planner.q;
+        let parked_after = planner.zone_at(&q_end, 0.0, 0.0);
+        let job = Job::new(&moves, parked_after.clone(), shared, extra);
+        Ok(Some(Pending {
+            moves,
+            job,
+            parked_after,
+            stroke,
+            q_before,
+            holding_before,
+            pen_change,
+        }))
+    }
+
+    /// The arm that asks first: the one that is free first; at the same time, the one whose
+    /// job comes first in the plan order. `None` when neither has a job left.
+    fn first_to_ask(&self) -> Option<Side> {
+        let ends = PerArm::from_fn(|side| self.res.timelines[side].end_s());
+        match (&self.pending.left, &self.pending.right) {
+            (None, None) => None,
+            (Some(_), None) => Some(Side::Left),
+            (None, Some(_)) => Some(Side::Right),
+            (Some(l), Some(r)) => {
+                let order = |p: &Pending| p.stroke.unwrap_or(usize::MAX);
+                let left = ends.left < ends.right - 1e-9
+                    || ((ends.left - ends.right).abs() <= 1e-9 && order(l) <= order(r));
+                Some(if left { Side::Left } else { Side::Right })
+            }
+        }
+    }
+
+    /// The share of its strokes `side` has planned.
+    fn progress(&self, side: Side) -> f64 {
+        let total = self.totals[side].max(1) as f64;
+        (self.totals[side] - self.queues[side].len()) as f64 / total
+    }
+
+    /// Grants the first arm's job; if it meets where the other arm stands, the other arm's job
+    /// (which takes it elsewhere) — unless the other arm is further through its strokes
+    /// (then it makes room instead, so that neither arm runs ahead while the other waits).
+    fn grant(&mut self, first: Side) -> Option<Grant> {
+        let other = first.other();
+        let other_ahead = self.progress(other) > self.progress(first) && !self.let_other_go;
+        let order: &[Side] = if other_ahead {
+            &[first]
+        } else {
+            &[first, other]
+        };
+        for &side in order {
+            let Some(p) = self.pending[side].as_ref() else {
+                continue;
+            };
+            let grant = Grant {
+                side,
+                stroke: p.stroke,
+                pen_change: p.pen_change,
+            };
+            if self.res.try_place(side, &mut self.pending[side]) {
+                return Some(grant);
+            }
+        }
+        None
+    }
+
+    /// Counts a granted job (its pen change, its stroke's times).
+    fn granted(&mut self, g: Grant) {
+        self.stalls = 0;
+        self.let_other_go = false;
+        if g.pen_change {
+            self.pen_changes[g.side] += 1;
+        }
+        if let Some(j) = g.stroke
+            && let Some(seg) = self.res.timelines[g.side]
+                .segments
+                .iter()
+                .rev()
+                .find(|s| s.activity == Activity::Stroke { stroke: j })
+        {
+            self.stroke_times[j] = StrokeTime {
+                start_s: seg.t0_s,
+                end_s: seg.t1_s(),
+            };
+        }
+    }
+
+    /// No job could be granted: an arm makes room for the other's job, or else the other
+    /// arm's own job goes first; each stall grants a retreat or lets the other arm go first,
+    /// and a job that stays blocked after a few of them will stay blocked (an error).
+    fn stalled(&mut self, first: Side) -> Result<()> {
+        self.stalls += 1;
+        if self.stalls > MAX_STALLS {
+            return Err(blocked(self.res.clearance_mm));
+        }
+        if let Some(made_room_for) = self.make_room(first)? {
+            // when the first arm made room, the other's job is the one to grant next
+            self.let_other_go = made_room_for != first;
+            return Ok(());
+        }
+        // no way out: the other arm's own job goes first after all
+        if !self.let_other_go {
+            self.let_other_go = true;
+            return Ok(());
+        }
+        Err(blocked(self.res.clearance_mm))
+    }
+
+    /// The other arm retreats out of the way of `first`'s job (its own next job is planned
+    /// again afterwards from where it then stands), or else `first` out of the way of the
+    /// other's. Returns whose job the retreat made room for, `None` if neither could.
+    fn make_room(&mut self, first: Side) -> Result<Option<Side>> {
+        let other = first.other();
+        let jobs = PerArm::from_fn(|side| self.pending[side].as_ref().map(|p| p.job.clone()));
+        for (mover, for_side) in [(other, first), (first, other)] {
+            let Some(job) = &jobs[for_side] else { continue };
+            self.take_back(mover);
+            if self.res.retreat_for(mover, job)? {
+                return Ok(Some(for_side));
+            }
+        }
+        Ok(None)
+    }
+
+    /// Un-plans `side`'s pending job: its planner back where it was, its stroke back at the
+    /// front of its queue (or its way home to be planned again).
+    fn take_back(&mut self, side: Side) {
+        let Some(p) = self.pending[side].take() else {
+            return;
+        };
+        let planner = &mut self.res.planners[side];
+        planner.q = p.q_before;
+        planner.holding = p.holding_before;
+        match p.stroke {
+            Some(j) => self.queues[side].push_front(j),
+            None => self.home_planned[side] = false,
+        }
+    }
+}
+
 /// Schedules `plan` on the two arms.
 pub fn schedule(
     plan: &Plan,
@@ -368,231 +695,7 @@ pub fn schedule(
     params: &SchedParams,
     overrides: &Overrides,
 ) -> Result<Schedule> {
-    if plan.strokes.is_empty() {
-        return Err(SchedError::Plan {
-            reason: "no strokes".into(),
-        });
-    }
-    if !(params.clearance_mm.is_finite() && params.clearance_mm >= 0.0) {
-        return Err(SchedError::Param {
-            name: "clearance_mm",
-            reason: format!("must be a finite number ≥ 0 (got {})", params.clearance_mm),
-        });
-    }
-    let mut assignments = assign(plan, placement, params.centre_band_mm)?;
-    for (i, a) in assignments.iter_mut().enumerate() {
-        if overrides.shared.get(i).copied().unwrap_or(false) {
-            a.shared = true;
-        }
-        if let Some(side) = overrides.only {
-            a.side = side;
-            a.shared = false;
-        }
-    }
-    check_racks(plan, placement, &assignments)?;
-    let canvas_px = [
-        plan.meta.canvas.width_px as f64,
-        plan.meta.canvas.height_px as f64,
-    ];
-    let mut queues: [VecDeque<usize>; 2] = [VecDeque::new(), VecDeque::new()];
-    for (i, a) in assignments.iter().enumerate() {
-        queues[a.side.index()].push_back(i);
-    }
-    let mut planners = [
-        ArmPlanner::new(placement, Side::Left, canvas_px)?,
-        ArmPlanner::new(placement, Side::Right, canvas_px)?,
-    ];
-    let q0 = [planners[0].q, planners[1].q];
-    let parked = [
-        planners[0].zone_at(&q0[0], 0.0, 0.0),
-        planners[1].zone_at(&q0[1], 0.0, 0.0),
-    ];
-    let mut st = State {
-        timelines: [
-            ArmTimeline::new(Side::Left, q0[0]),
-            ArmTimeline::new(Side::Right, q0[1]),
-        ],
-        planners,
-        extras: [Vec::new(), Vec::new()],
-        parked,
-        clearance_mm: params.clearance_mm,
-        retreats: [0, 0],
-    };
-    // the two parking places must be apart
-    let gap_mm = 1e3 * st.parked[0].gap(&st.parked[1]);
-    if gap_mm < params.clearance_mm {
-        return Err(SchedError::Param {
-            name: "clearance_mm",
-            reason: format!(
-                "the arms' parking places above their racks are only {gap_mm:.0} mm apart (need {:.0} mm)",
-                params.clearance_mm
-            ),
-        });
-    }
-    let mut pen_changes = [0usize; 2];
-    let mut stroke_times = vec![(0.0, 0.0); plan.strokes.len()];
-    let mut pending: [Option<Pending>; 2] = [None, None];
-    let totals = [queues[0].len(), queues[1].len()];
-    let mut home_planned = [false, false];
-    let mut stalls = 0usize;
-    let mut let_other_go = false;
-    loop {
-        // both arms' next jobs, planned from the ends of their timelines
-        for side in Side::BOTH {
-            let i = side.index();
-            if pending[i].is_some() || home_planned[i] {
-                continue;
-            }
-            let planner = &mut st.planners[i];
-            let (q_before, holding_before) = (planner.q, planner.holding);
-            let mut moves = Vec::new();
-            let (stroke, pen_change, shared, extra) = match queues[i].pop_front() {
-                Some(j) => {
-                    let stroke = &plan.strokes[j];
-                    let from_rack = planner.holding != Some(stroke.color);
-                    if from_rack {
-                        planner.pen_change(stroke.color, &mut moves)?;
-                    }
-                    planner.stroke(j, &points_f64(&stroke.points), from_rack, &mut moves)?;
-                    let extra = overrides.extra_mm.get(j).copied().unwrap_or(0.0);
-                    (Some(j), from_rack, assignments[j].shared, extra)
-                }
-                None => {
-                    planner.finish_run(&mut moves)?;
-                    home_planned[i] = true;
-                    (None, false, false, 0.0)
-                }
-            };
-            if moves.is_empty() {
-                continue;
-            }
-            let q_end = planner.q;
-            let parked_after = planner.zone_at(&q_end, 0.0, 0.0);
-            let job = Job::new(&moves, parked_after.clone(), shared, extra);
-            pending[i] = Some(Pending {
-                moves,
-                job,
-                parked_after,
-                stroke,
-                q_before,
-                holding_before,
-                pen_change,
-            });
-        }
-        let ends = [st.timelines[0].end_s(), st.timelines[1].end_s()];
-        let first = match (&pending[0], &pending[1]) {
-            (None, None) => break,
-            (Some(_), None) => Side::Left,
-            (None, Some(_)) => Side::Right,
-            (Some(l), Some(r)) => {
-                // the arm that is free first goes first; at the same time, the plan order
-                let order = |p: &Pending| p.stroke.unwrap_or(usize::MAX);
-                if ends[0] < ends[1] - 1e-9
-                    || ((ends[0] - ends[1]).abs() <= 1e-9 && order(l) <= order(r))
-                {
-                    Side::Left
-                } else {
-                    Side::Right
-                }
-            }
-        };
-        // the first arm's job; if it meets where the other arm stands, the other arm's job
-        // (which takes it elsewhere); if both meet each other's place, the other arm retreats
-        // (unless the other arm is further through its strokes: then it makes room instead,
-        // so that neither arm runs ahead while the other waits)
-        let progress = |i: usize| {
-            let total = totals[i].max(1) as f64;
-            (totals[i] - queues[i].len()) as f64 / total
-        };
-        let b = other(first);
-        let b_ahead = progress(b.index()) > progress(first.index()) && !let_other_go;
-        let order = if b_ahead {
-            vec![first]
-        } else {
-            vec![first, other(first)]
-        };
-        let mut placed = None;
-        for side in order {
-            let i = side.index();
-            let info = pending[i].as_ref().map(|p| (p.stroke, p.pen_change));
-            if st.try_place(side, &mut pending[i]) {
-                placed = Some((side, info));
-                break;
-            }
-        }
-        match placed {
-            Some((side, Some((stroke, pen_change)))) => {
-                stalls = 0;
-                let_other_go = false;
-                let i = side.index();
-                if pen_change {
-                    pen_changes[i] += 1;
-                }
-                if let Some(j) = stroke
-                    && let Some(seg) = st.timelines[i]
-                        .segments
-                        .iter()
-                        .rev()
-                        .find(|s| s.activity == Activity::Stroke { stroke: j })
-                {
-                    stroke_times[j] = (seg.t0_s, seg.t1_s());
-                }
-            }
-            Some((_, None)) => {}
-            None => {
-                // each stall grants a retreat or lets the other arm go first; a job that stays
-                // blocked after a few of them will stay blocked
-                stalls += 1;
-                if stalls > MAX_STALLS {
-                    return Err(blocked(st.clearance_mm));
-                }
-                let (a, b) = (first, other(first));
-                let job_a = pending[a.index()].as_ref().map(|p| p.job.clone());
-                let job_b = pending[b.index()].as_ref().map(|p| p.job.clone());
-                // b makes room for a's job (b's own next job, planned from where it stands
-                // now, is planned again afterwards) — or else a makes room for b's
-                let mut moved = false;
-                let mut made_room_for_b = false;
-                for (side, job) in [(b, &job_a), (a, &job_b)] {
-                    let Some(job) = job else { continue };
-                    let i = side.index();
-                    if let Some(p) = pending[i].take() {
-                        let planner = &mut st.planners[i];
-                        planner.q = p.q_before;
-                        planner.holding = p.holding_before;
-                        match p.stroke {
-                            Some(j) => queues[i].push_front(j),
-                            None => home_planned[i] = false,
-                        }
-                    }
-                    if st.retreat_for(side, job)? {
-                        made_room_for_b = side == a;
-                        moved = true;
-                        break;
-                    }
-                }
-                if moved {
-                    // when a made room, b's job is the one to grant next
-                    let_other_go = made_room_for_b;
-                    continue;
-                }
-                // no way out: the other arm's own job goes first after all
-                if !let_other_go {
-                    let_other_go = true;
-                    continue;
-                }
-                return Err(blocked(st.clearance_mm));
-            }
-        }
-    }
-    let [l, r] = st.timelines;
-    Ok(Schedule {
-        timeline: Timeline { arms: [l, r] },
-        assignments,
-        stroke_times_s: stroke_times,
-        pen_changes,
-        retreats: st.retreats,
-    })
+    Scheduler::new(plan, placement, params, overrides)?.run()
 }
 
 /// Consecutive stalls (no job granted) before the run is refused.

@@ -3,21 +3,13 @@
 
 use serde::Serialize;
 
-use ld_core::Plan;
-use ld_kin::{Phase, Placement, Side};
+pub use ld_kin::PerArm;
+use ld_kin::{JOINTS, Phase, Placement, Side};
 
+use crate::run::{Arms, SingleArm};
 use crate::scheduler::Schedule;
 use crate::timeline::Activity;
 use crate::verify::{Closest, VerifyReport};
-
-/// A pair of per-arm figures.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct PerArm<T> {
-    /// Left arm.
-    pub left: T,
-    /// Right arm.
-    pub right: T,
-}
 
 /// A closest approach, for the summary.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -61,7 +53,7 @@ pub struct JointSpeed {
 pub struct Summary {
     /// Which arms drew: `both`, or `left` / `right` when one arm drew everything (asked for,
     /// or chosen because one arm alone was faster than the two getting in each other's way).
-    pub arms: String,
+    pub arms: Arms,
     /// When the later arm is done (s).
     pub makespan_s: f64,
     /// The two arms' makespan when both were scheduled (s; `None` if only one arm was).
@@ -139,9 +131,10 @@ impl TimeUse {
 }
 
 impl Summary {
-    /// Records which arm drew alone (`None`: both) and the two arms' makespan if scheduled.
-    pub fn with_arms(mut self, alone: Option<Side>, two_arm_makespan_s: Option<f64>) -> Self {
-        self.arms = alone.map_or("both", Side::name).into();
+    /// Records which arms drew ([`Arms::Both`], or the arm that drew alone) and the two arms'
+    /// makespan if both were scheduled.
+    pub fn with_arms(mut self, drawn_by: Arms, two_arm_makespan_s: Option<f64>) -> Self {
+        self.arms = drawn_by;
         self.two_arm_makespan_s = two_arm_makespan_s;
         self
     }
@@ -151,93 +144,103 @@ fn dist(a: &[f64; 3], b: &[f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
 
-impl Summary {
-    /// Figures of a verified schedule.
-    pub fn new(
-        plan: &Plan,
-        placement: &Placement,
-        sched: &Schedule,
-        report: &VerifyReport,
-        single: (f64, &str),
-        rounds: usize,
-        serialised: usize,
-    ) -> Self {
-        let makespan = sched.timeline.makespan_s();
-        let mut up = [0.0; 2];
-        let mut down = [0.0; 2];
-        let mut wait = [0.0; 2];
-        let mut use_s = [TimeUse::default(); 2];
-        let mut speed = (0.0f64, 0.0f64, Side::Left, 0usize);
-        for side in Side::BOTH {
-            let i = side.index();
-            let limits = placement.arm(side).model.limits();
-            for seg in &sched.timeline.arm(side).segments {
-                use_s[i].add(&seg.activity, seg.duration_s);
-                if seg.activity == Activity::Wait {
-                    wait[i] += seg.duration_s;
-                }
-                let Some(tp) = &seg.path else { continue };
-                let s = &tp.path.samples;
-                for k in 1..s.len() {
-                    let d = dist(&s[k].tip_world_m, &s[k - 1].tip_world_m) * 1e3;
-                    if s[k].phase == Phase::Draw {
-                        down[i] += d;
-                    } else {
-                        up[i] += d;
-                    }
-                    let dt = tp.times_s[k] - tp.times_s[k - 1];
-                    if dt > 0.0 {
-                        for j in 0..6 {
-                            let v = (s[k].q[j] - s[k - 1].q[j]).abs() / dt;
-                            let f = v / limits.velocity_rad_s[j];
-                            if f > speed.1 {
-                                speed = (v, f, side, j);
-                            }
-                        }
+/// The fastest joint motion found so far (by its share of the joint's limit).
+#[derive(Debug, Clone, Copy)]
+struct Fastest {
+    rad_s: f64,
+    fraction_of_limit: f64,
+    side: Side,
+    joint: usize,
+}
+
+/// One arm's figures from its timeline.
+#[derive(Debug, Clone, Copy, Default)]
+struct ArmFigures {
+    pen_up_mm: f64,
+    pen_down_mm: f64,
+    wait_s: f64,
+    time: TimeUse,
+}
+
+/// Adds up `side`'s timeline; raises `fastest` to its fastest joint motion.
+fn arm_figures(
+    placement: &Placement,
+    sched: &Schedule,
+    side: Side,
+    fastest: &mut Fastest,
+) -> ArmFigures {
+    let mut f = ArmFigures::default();
+    let limits = placement.arm(side).model.limits();
+    for seg in &sched.timeline.arm(side).segments {
+        f.time.add(&seg.activity, seg.duration_s);
+        if seg.activity == Activity::Wait {
+            f.wait_s += seg.duration_s;
+        }
+        let Some(tp) = &seg.path else { continue };
+        let s = &tp.path.samples;
+        for k in 1..s.len() {
+            let d = dist(&s[k].tip_world_m, &s[k - 1].tip_world_m) * 1e3;
+            if s[k].phase == Phase::Draw {
+                f.pen_down_mm += d;
+            } else {
+                f.pen_up_mm += d;
+            }
+            let dt = tp.times_s[k] - tp.times_s[k - 1];
+            if dt > 0.0 {
+                for j in 0..JOINTS {
+                    let v = (s[k].q[j] - s[k - 1].q[j]).abs() / dt;
+                    let frac = v / limits.velocity_rad_s[j];
+                    if frac > fastest.fraction_of_limit {
+                        *fastest = Fastest {
+                            rad_s: v,
+                            fraction_of_limit: frac,
+                            side,
+                            joint: j,
+                        };
                     }
                 }
             }
         }
+    }
+    f
+}
+
+impl Summary {
+    /// Figures of a verified schedule (both arms drawing; see [`Summary::with_arms`]).
+    pub fn new(
+        placement: &Placement,
+        sched: &Schedule,
+        report: &VerifyReport,
+        single: &SingleArm,
+        rounds: usize,
+        serialised: usize,
+    ) -> Self {
+        let makespan = sched.timeline.makespan_s();
+        let mut fastest = Fastest {
+            rad_s: 0.0,
+            fraction_of_limit: 0.0,
+            side: Side::Left,
+            joint: 0,
+        };
+        let figures = PerArm::from_fn(|side| arm_figures(placement, sched, side, &mut fastest));
         let count = |side: Side| sched.assignments.iter().filter(|a| a.side == side).count();
-        let _ = plan;
         Self {
-            arms: "both".into(),
+            arms: Arms::Both,
             makespan_s: makespan,
             two_arm_makespan_s: Some(makespan),
-            single_arm_makespan_s: single.0,
-            single_arm_method: single.1.to_owned(),
-            makespan_ratio: makespan / single.0,
-            strokes: PerArm {
-                left: count(Side::Left),
-                right: count(Side::Right),
-            },
+            single_arm_makespan_s: single.makespan_s,
+            single_arm_method: single.method.clone(),
+            makespan_ratio: makespan / single.makespan_s,
+            strokes: PerArm::from_fn(count),
             shared_strokes: sched.assignments.iter().filter(|a| a.shared).count(),
             serialised_strokes: serialised,
             rounds,
-            pen_changes: PerArm {
-                left: sched.pen_changes[0],
-                right: sched.pen_changes[1],
-            },
-            retreats: PerArm {
-                left: sched.retreats[0],
-                right: sched.retreats[1],
-            },
-            pen_up_travel_mm: PerArm {
-                left: up[0],
-                right: up[1],
-            },
-            pen_down_mm: PerArm {
-                left: down[0],
-                right: down[1],
-            },
-            wait_s: PerArm {
-                left: wait[0],
-                right: wait[1],
-            },
-            time_s: PerArm {
-                left: use_s[0],
-                right: use_s[1],
-            },
+            pen_changes: sched.pen_changes,
+            retreats: sched.retreats,
+            pen_up_travel_mm: figures.map(|f| f.pen_up_mm),
+            pen_down_mm: figures.map(|f| f.pen_down_mm),
+            wait_s: figures.map(|f| f.wait_s),
+            time_s: figures.map(|f| f.time),
             min_separation: (&report.arm_arm).into(),
             arm_margin_mm: placement.cell().safety.arm_margin_mm,
             min_table_clearance: (&report.arm_table).into(),
@@ -245,10 +248,10 @@ impl Summary {
             verified_samples: report.samples,
             sample_interval_s: report.sample_interval_s,
             max_joint_speed: JointSpeed {
-                rad_s: speed.0,
-                fraction_of_limit: speed.1,
-                arm: speed.2.name().into(),
-                joint: placement.arm(speed.2).model.limits().names[speed.3].clone(),
+                rad_s: fastest.rad_s,
+                fraction_of_limit: fastest.fraction_of_limit,
+                arm: fastest.side.name().into(),
+                joint: placement.arm(fastest.side).model.limits().names[fastest.joint].clone(),
             },
         }
     }

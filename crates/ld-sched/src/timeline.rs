@@ -1,6 +1,8 @@
-//! The run as two timelines, one per arm: timed motions and waits, back to back from t = 0.
+//! The run as two timelines, one per arm: timed motions and waits, back to back from t = 0;
+//! and how the run is sampled ([`Timeline::sample_times`], walked with an
+//! [`ArmTimeline::cursor`]) by verification, run.mcap and the Python bindings alike.
 
-use ld_kin::{Joints, Side, TimedPath};
+use ld_kin::{Joints, PerArm, Side, TimedPath};
 
 use crate::zones::Zone;
 
@@ -142,23 +144,112 @@ impl ArmTimeline {
             None => self.q0,
         }
     }
+
+    /// A cursor at the start of the timeline, to walk it at increasing times.
+    pub fn cursor(&self) -> Cursor<'_> {
+        Cursor { arm: self, i: 0 }
+    }
+
+    /// A cursor at the segment active at `t` ([`ArmTimeline::segment_at`]).
+    pub fn cursor_at(&self, t: f64) -> Cursor<'_> {
+        Cursor {
+            arm: self,
+            i: self.segment_at(t).unwrap_or(0),
+        }
+    }
+}
+
+/// Walks an arm's timeline at increasing times: the segment active at each time, found by
+/// stepping forward from the last one (the last segment stays active after the end).
+#[derive(Debug, Clone)]
+pub struct Cursor<'a> {
+    arm: &'a ArmTimeline,
+    i: usize,
+}
+
+impl<'a> Cursor<'a> {
+    /// Moves to the segment active at `t` (not before the current one) and returns its index,
+    /// `None` for an empty timeline.
+    pub fn advance(&mut self, t: f64) -> Option<usize> {
+        let segs = &self.arm.segments;
+        while self.i + 1 < segs.len() && segs[self.i + 1].t0_s <= t {
+            self.i += 1;
+        }
+        (!segs.is_empty()).then_some(self.i)
+    }
+
+    /// Moves to `t` and returns the segment active there (`None` for an empty timeline).
+    pub fn segment(&mut self, t: f64) -> Option<&'a Segment> {
+        let i = self.advance(t)?;
+        self.arm.segments.get(i)
+    }
+
+    /// Moves to `t` and returns the joint state there (the start state for an empty
+    /// timeline).
+    pub fn q(&mut self, t: f64) -> Joints {
+        self.segment(t).map_or(self.arm.q0, |s| s.q_at(t))
+    }
+}
+
+/// The sample times of a run: 0, dt, 2·dt, … and the makespan itself as the last one (every
+/// `k·dt` past it clamped to it).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SampleTimes {
+    /// Interval (s).
+    pub dt_s: f64,
+    /// The last sample time: the makespan (s).
+    pub end_s: f64,
+    /// Number of samples: ⌈end / dt⌉ + 1.
+    pub count: usize,
+}
+
+impl SampleTimes {
+    /// Samples every `dt_s` (> 0) from 0 to `end_s`.
+    pub fn new(end_s: f64, dt_s: f64) -> Self {
+        Self {
+            dt_s,
+            end_s,
+            count: (end_s / dt_s).ceil() as usize + 1,
+        }
+    }
+
+    /// Time of sample `k` (s).
+    #[inline]
+    pub fn at(&self, k: usize) -> f64 {
+        (k as f64 * self.dt_s).min(self.end_s)
+    }
+
+    /// Every sample time, in order.
+    pub fn iter(&self) -> impl Iterator<Item = f64> + '_ {
+        self.range(0..self.count)
+    }
+
+    /// The times of samples `ks` (indices past the last sample are left out).
+    pub fn range(&self, ks: std::ops::Range<usize>) -> impl Iterator<Item = f64> + '_ {
+        (ks.start..ks.end.min(self.count)).map(|k| self.at(k))
+    }
 }
 
 /// Both arms' timelines.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Timeline {
     /// Left, right.
-    pub arms: [ArmTimeline; 2],
+    pub arms: PerArm<ArmTimeline>,
 }
 
 impl Timeline {
     /// Makespan: when the later arm is done (s).
     pub fn makespan_s(&self) -> f64 {
-        self.arms[0].end_s().max(self.arms[1].end_s())
+        self.arms.left.end_s().max(self.arms.right.end_s())
     }
 
     /// One arm's timeline.
     pub fn arm(&self, side: Side) -> &ArmTimeline {
-        &self.arms[side.index()]
+        &self.arms[side]
+    }
+
+    /// The run sampled every `dt_s` (> 0) from 0 to the makespan.
+    pub fn sample_times(&self, dt_s: f64) -> SampleTimes {
+        SampleTimes::new(self.makespan_s(), dt_s)
     }
 }

@@ -17,7 +17,7 @@
 
 use std::borrow::Cow;
 use std::collections::BTreeMap;
-use std::io::{Cursor, Seek, Write};
+use std::io::{self, Seek, Write};
 
 use foxglove::Encode;
 use foxglove::messages::{
@@ -26,13 +26,16 @@ use foxglove::messages::{
     SceneEntity, SceneUpdate, Timestamp, Vector3 as FgVector3,
 };
 use ld_core::Plan;
+use ld_core::plan_io::{META_TOPIC, STROKE_TOPIC};
 use ld_core::render::Canvas;
-use ld_kin::{Placement, Pose, Side};
+use ld_kin::{JOINTS, Joints, PerArm, Placement, Pose, PxToMm, Side};
 use nalgebra::{Translation3, UnitQuaternion};
 
 use crate::body::ArmBody;
 use crate::error::{Result, SchedError};
 use crate::run::Run;
+use crate::scheduler::StrokeTime;
+use crate::timeline::Cursor;
 
 /// Parameters of the trace.
 #[derive(Debug, Clone, PartialEq)]
@@ -139,31 +142,158 @@ fn cylinder_pose(a: &nalgebra::Vector3<f64>, b: &nalgebra::Vector3<f64>) -> Pose
     Pose::from_parts(Translation3::from((a + b) * 0.5), rot)
 }
 
+/// No limit on the samples: a rate the caller gives is kept however long the run.
+const UNLIMITED_TICKS: usize = usize::MAX;
+
+impl TraceParams {
+    /// The default trace (20 Hz, lowered for long runs) for `None`; for `Some(hz)` that rate,
+    /// kept as it is however long the run. `SchedError::Param` (`rate_hz`) unless `hz` is a
+    /// finite number > 0.
+    pub fn at_rate(rate_hz: Option<f64>) -> Result<Self> {
+        let Some(hz) = rate_hz else {
+            return Ok(Self::default());
+        };
+        crate::run::positive("rate_hz", hz)?;
+        Ok(Self {
+            rate_hz: hz,
+            max_ticks: UNLIMITED_TICKS,
+            ..Self::default()
+        })
+    }
+}
+
+/// Something that happens at a time of the run, besides the regular samples.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Happening {
+    /// A stroke's plan message, at its planned start.
+    PlanStroke(usize),
+    /// A stroke is finished: it appears in the scene and on the canvas.
+    StrokeDone(usize),
+    /// A canvas image.
+    Snapshot,
+}
+
+impl Happening {
+    /// Order among things at the same time: plan messages, then finished strokes, then the
+    /// canvas image that shows them.
+    fn rank(self) -> u8 {
+        match self {
+            Self::PlanStroke(_) => 0,
+            Self::StrokeDone(_) => 1,
+            Self::Snapshot => 2,
+        }
+    }
+}
+
+/// A [`Happening`] at its time in the run (ns).
+#[derive(Debug, Clone, Copy)]
+struct Event {
+    t_ns: u64,
+    what: Happening,
+}
+
+/// Every event of the run in time order: strokes finishing (a snapshot after every
+/// `snapshot_every` of them and after the last), and each stroke's plan message.
+fn events(stroke_times: &[StrokeTime], snapshot_every: usize) -> Vec<Event> {
+    let mut events = Vec::with_capacity(2 * stroke_times.len() + 1);
+    let mut done: Vec<(f64, usize)> = stroke_times
+        .iter()
+        .enumerate()
+        .map(|(i, t)| (t.end_s, i))
+        .collect();
+    done.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    for (k, &(t, i)) in done.iter().enumerate() {
+        let t_ns = ns(t);
+        events.push(Event {
+            t_ns,
+            what: Happening::StrokeDone(i),
+        });
+        if (k + 1) % snapshot_every.max(1) == 0 || k + 1 == done.len() {
+            events.push(Event {
+                t_ns,
+                what: Happening::Snapshot,
+            });
+        }
+    }
+    for (i, t) in stroke_times.iter().enumerate() {
+        events.push(Event {
+            t_ns: ns(t.start_s),
+            what: Happening::PlanStroke(i),
+        });
+    }
+    // stable: equal times and ranks keep the order above
+    events.sort_by_key(|e| (e.t_ns, e.what.rank()));
+    events
+}
+
+/// The channels of run.mcap.
+#[derive(Debug, Clone, Copy)]
 struct Channels {
-    joints: [u16; 2],
+    joints: PerArm<u16>,
     tf: u16,
     scene: u16,
     image: u16,
+    plan_meta: u16,
+    plan_stroke: u16,
 }
 
-struct Out<W: Write + Seek> {
+/// Writes run.mcap, one method per topic family, in the order the file holds them.
+struct RunWriter<'a, W: Write + Seek> {
     w: mcap::Writer<W>,
+    plan: &'a Plan,
+    placement: &'a Placement,
+    ch: Channels,
     seq: BTreeMap<u16, u32>,
     buf: Vec<u8>,
+    /// The canvas as drawn so far (for the images).
+    canvas: Canvas,
+    map: PxToMm,
+    /// Scratch for link poses.
+    poses: Vec<Pose>,
 }
 
-impl<W: Write + Seek> Out<W> {
-    fn channel<T: Encode>(&mut self, topic: &str) -> Result<u16> {
-        let schema = T::get_schema().ok_or_else(|| werr("message type without a schema"))?;
-        let sid = self
-            .w
-            .add_schema(&schema.name, &schema.encoding, &schema.data)
-            .map_err(werr)?;
-        self.w
-            .add_channel(sid, topic, &T::get_message_encoding(), &BTreeMap::new())
-            .map_err(werr)
+impl<'a, W: Write + Seek> RunWriter<'a, W> {
+    /// Starts the file: both arms' URDFs attached, the summary as metadata, every channel.
+    fn new(writer: W, plan: &'a Plan, placement: &'a Placement, run: &Run) -> Result<Self> {
+        // zstd level 1: files about 8 % larger than at the default level, written in about
+        // 30 % less time (2000-stroke run: 32.4 vs 30.2 MB, 0.72 vs 1.0 s)
+        let opts = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .compression_level(1)
+            .profile("layered-depth")
+            .chunk_size(Some(4 << 20));
+        let mut w = mcap::Writer::with_options(writer, opts).map_err(werr)?;
+        attach_urdfs(&mut w, placement)?;
+        write_summary_metadata(&mut w, run)?;
+        let plan_schemas = plan_schemas(plan)?;
+        let ch = Channels {
+            joints: PerArm::new(
+                add_channel::<JointStates, _>(&mut w, "/left/joint_states")?,
+                add_channel::<JointStates, _>(&mut w, "/right/joint_states")?,
+            ),
+            tf: add_channel::<FrameTransforms, _>(&mut w, "/tf")?,
+            scene: add_channel::<SceneUpdate, _>(&mut w, "/scene")?,
+            image: add_channel::<CompressedImage, _>(&mut w, "/canvas/image")?,
+            plan_meta: add_plan_channel(&mut w, &plan_schemas, META_TOPIC)?,
+            plan_stroke: add_plan_channel(&mut w, &plan_schemas, STROKE_TOPIC)?,
+        };
+        let canvas_px = [plan.meta.canvas.width_px, plan.meta.canvas.height_px];
+        Ok(Self {
+            w,
+            plan,
+            placement,
+            ch,
+            seq: BTreeMap::new(),
+            buf: Vec::with_capacity(4096),
+            canvas: Canvas::new(canvas_px[0], canvas_px[1]).map_err(werr)?,
+            map: placement
+                .px_to_mm([canvas_px[0] as f64, canvas_px[1] as f64])
+                .map_err(|e| SchedError::kin("canvas", e))?,
+            poses: Vec::new(),
+        })
     }
 
+    /// One message of `data` on `channel` at `t_ns` (log and publish time).
     fn raw(&mut self, channel: u16, t_ns: u64, data: &[u8]) -> Result<()> {
         let seq = self.seq.entry(channel).or_insert(0);
         let header = mcap::records::MessageHeader {
@@ -176,6 +306,7 @@ impl<W: Write + Seek> Out<W> {
         self.w.write_to_known_channel(&header, data).map_err(werr)
     }
 
+    /// One protobuf message on `channel` at `t_ns`.
     fn msg<T: Encode>(&mut self, channel: u16, t_ns: u64, m: &T) -> Result<()> {
         let mut buf = std::mem::take(&mut self.buf);
         buf.clear();
@@ -184,13 +315,231 @@ impl<W: Write + Seek> Out<W> {
         self.buf = buf;
         r
     }
+
+    /// `/plan/meta`: the plan's meta message, at t = 0.
+    fn plan_meta(&mut self) -> Result<()> {
+        let data = serde_json::to_vec(&self.plan.meta).map_err(werr)?;
+        self.raw(self.ch.plan_meta, 0, &data)
+    }
+
+    /// `/plan/stroke`: stroke `i`, at its planned start.
+    fn plan_stroke(&mut self, i: usize, t_ns: u64) -> Result<()> {
+        let Some(s) = self.plan.strokes.get(i) else {
+            return Ok(());
+        };
+        let data = serde_json::to_vec(s).map_err(werr)?;
+        self.raw(self.ch.plan_stroke, t_ns, &data)
+    }
+
+    /// `/scene` at t = 0: table, canvas, racks and both arms' bodies.
+    fn static_scene(&mut self) -> Result<()> {
+        let update = static_scene(self.plan, self.placement, ts(0));
+        self.msg(self.ch.scene, 0, &update)
+    }
+
+    /// `/scene`: stroke `i` finished (and drawn on the canvas of the images).
+    fn stroke_done(&mut self, i: usize, t_ns: u64) -> Result<()> {
+        let Some(s) = self.plan.strokes.get(i) else {
+            return Ok(());
+        };
+        self.canvas.draw(s);
+        let update = stroke_entity(s, &self.map, ts(t_ns));
+        self.msg(self.ch.scene, t_ns, &update)
+    }
+
+    /// `/canvas/image`: the canvas as drawn so far.
+    fn canvas_image(&mut self, t_ns: u64) -> Result<()> {
+        let png = ld_core::artifacts::png_bytes(&self.canvas.to_rgb()).map_err(werr)?;
+        let img = CompressedImage {
+            timestamp: Some(ts(t_ns)),
+            frame_id: "canvas".into(),
+            data: png.into(),
+            format: "png".into(),
+        };
+        self.msg(self.ch.image, t_ns, &img)
+    }
+
+    fn event(&mut self, e: Event) -> Result<()> {
+        match e.what {
+            Happening::PlanStroke(i) => self.plan_stroke(i, e.t_ns),
+            Happening::StrokeDone(i) => self.stroke_done(i, e.t_ns),
+            Happening::Snapshot => self.canvas_image(e.t_ns),
+        }
+    }
+
+    /// `/left/joint_states`, `/right/joint_states` and `/tf` at run time `t`.
+    fn arm_states(&mut self, t: f64, cursors: &mut PerArm<Cursor<'_>>) -> Result<()> {
+        let t_ns = ns(t);
+        let stamp = ts(t_ns);
+        let mut tf = FrameTransforms {
+            transforms: Vec::with_capacity(24),
+        };
+        tf.transforms.push(transform(
+            "world",
+            "canvas",
+            self.placement.world_from_canvas(),
+            stamp,
+        ));
+        for side in Side::BOTH {
+            let (q, v) = joint_state(&mut cursors[side], t);
+            let js = self.joint_states(side, &q, &v, stamp);
+            self.msg(self.ch.joints[side], t_ns, &js)?;
+            self.arm_transforms(side, &q, stamp, &mut tf.transforms);
+        }
+        self.msg(self.ch.tf, t_ns, &tf)
+    }
+
+    /// The foxglove joint states of `side` at `q` (rad), `v` (rad/s).
+    fn joint_states(&self, side: Side, q: &Joints, v: &Joints, stamp: Timestamp) -> JointStates {
+        let names = self.placement.arm(side).model.joint_names();
+        JointStates {
+            timestamp: Some(stamp),
+            joints: (0..JOINTS)
+                .map(|j| JointState {
+                    name: names[j].clone(),
+                    position: Some(q[j]),
+                    velocity: Some(v[j]),
+                    ..Default::default()
+                })
+                .collect(),
+        }
+    }
+
+    /// `world` → base, each URDF joint's parent → child link at `q`, `tool0` → pen tip.
+    fn arm_transforms(
+        &mut self,
+        side: Side,
+        q: &Joints,
+        stamp: Timestamp,
+        out: &mut Vec<FrameTransform>,
+    ) {
+        let arm = self.placement.arm(side);
+        let model = &arm.model;
+        model.link_poses_into(q, &mut self.poses);
+        let links = model.links();
+        out.push(transform(
+            "world",
+            &links[0].name,
+            &arm.world_from_base,
+            stamp,
+        ));
+        for cj in model.chain() {
+            let rel = self.poses[cj.parent_link].inverse() * self.poses[cj.child_link];
+            out.push(transform(
+                &links[cj.parent_link].name,
+                &links[cj.child_link].name,
+                &rel,
+                stamp,
+            ));
+        }
+        if let Some(last) = links.last() {
+            out.push(transform(
+                &last.name,
+                &format!("{}pen_tip", side.prefix()),
+                &arm.tool0_from_tip,
+                stamp,
+            ));
+        }
+    }
+
+    fn finish(mut self) -> Result<()> {
+        self.w.finish().map_err(werr)?;
+        Ok(())
+    }
 }
 
-/// Things that happen at a time, besides the regular samples.
-enum Event {
-    StrokeDone(usize),
-    Snapshot,
-    PlanStroke(usize),
+/// An arm's joint state (rad) and velocity (rad/s: a 1 ms forward difference inside a
+/// motion, 0 standing still) at run time `t`.
+fn joint_state(cursor: &mut Cursor<'_>, t: f64) -> (Joints, Joints) {
+    let Some(seg) = cursor.segment(t) else {
+        return (cursor.q(t), [0.0; JOINTS]);
+    };
+    let q = seg.q_at(t);
+    let h = 1e-3;
+    let q2 = seg.q_at(t + h);
+    let mut v = [0.0; JOINTS];
+    if seg.moving() && t + h <= seg.t1_s() {
+        for j in 0..JOINTS {
+            v[j] = (q2[j] - q[j]) / h;
+        }
+    }
+    (q, v)
+}
+
+fn add_channel<T: Encode, W: Write + Seek>(w: &mut mcap::Writer<W>, topic: &str) -> Result<u16> {
+    let schema = T::get_schema().ok_or_else(|| werr("message type without a schema"))?;
+    let sid = w
+        .add_schema(&schema.name, &schema.encoding, &schema.data)
+        .map_err(werr)?;
+    w.add_channel(sid, topic, &T::get_message_encoding(), &BTreeMap::new())
+        .map_err(werr)
+}
+
+/// A plan topic (contract 2) with ld-core's schema and message encoding.
+fn add_plan_channel<W: Write + Seek>(
+    w: &mut mcap::Writer<W>,
+    plan_schemas: &mcap::Summary,
+    topic: &str,
+) -> Result<u16> {
+    let channel = plan_schemas
+        .channels
+        .values()
+        .find(|c| c.topic == topic)
+        .ok_or_else(|| werr(format!("ld-core's plan encoding has no {topic} topic")))?;
+    let sid = match &channel.schema {
+        Some(s) => w.add_schema(&s.name, &s.encoding, &s.data).map_err(werr)?,
+        None => 0,
+    };
+    w.add_channel(sid, topic, &channel.message_encoding, &BTreeMap::new())
+        .map_err(werr)
+}
+
+/// The schemas and channels of ld-core's plan encoding, read from the summary of the plan's
+/// meta encoded alone (ld-core keeps its JSON Schemas to itself).
+fn plan_schemas(plan: &Plan) -> Result<mcap::Summary> {
+    let meta_only = Plan {
+        meta: plan.meta.clone(),
+        strokes: Vec::new(),
+    };
+    let bytes = ld_core::plan_io::plan_to_mcap_bytes(&meta_only, &|i| i as u64).map_err(werr)?;
+    mcap::Summary::read(&bytes)
+        .map_err(werr)?
+        .ok_or_else(|| werr("ld-core's plan encoding has no summary"))
+}
+
+fn attach_urdfs<W: Write + Seek>(w: &mut mcap::Writer<W>, placement: &Placement) -> Result<()> {
+    for side in Side::BOTH {
+        let urdf = placement
+            .arm(side)
+            .model
+            .urdf_string()
+            .map_err(|e| SchedError::kin(format!("{side} arm URDF"), e))?;
+        w.attach(&mcap::Attachment {
+            log_time: 0,
+            create_time: 0,
+            name: format!("{}ur5e.urdf", side.prefix()),
+            media_type: "application/xml".into(),
+            data: Cow::Owned(urdf.into_bytes()),
+        })
+        .map_err(werr)?;
+    }
+    Ok(())
+}
+
+/// The summary figures as the `run_summary` metadata record (values as JSON text).
+fn write_summary_metadata<W: Write + Seek>(w: &mut mcap::Writer<W>, run: &Run) -> Result<()> {
+    let summary_json = serde_json::to_value(&run.summary).map_err(werr)?;
+    let mut meta = BTreeMap::new();
+    if let Some(obj) = summary_json.as_object() {
+        for (k, v) in obj {
+            meta.insert(k.clone(), v.to_string());
+        }
+    }
+    w.write_metadata(&mcap::records::Metadata {
+        name: "run_summary".into(),
+        metadata: meta,
+    })
+    .map_err(werr)
 }
 
 /// Encodes the run as MCAP bytes.
@@ -200,7 +549,7 @@ pub fn run_mcap_bytes(
     run: &Run,
     params: &TraceParams,
 ) -> Result<Vec<u8>> {
-    let mut cur = Cursor::new(Vec::new());
+    let mut cur = io::Cursor::new(Vec::new());
     write_run_mcap(&mut cur, plan, placement, run, params)?;
     Ok(cur.into_inner())
 }
@@ -213,257 +562,33 @@ pub fn write_run_mcap<W: Write + Seek>(
     run: &Run,
     params: &TraceParams,
 ) -> Result<()> {
-    let sched = &run.schedule;
-    let timeline = &sched.timeline;
-    let makespan = timeline.makespan_s();
-    // zstd level 1: files about 8 % larger than at the default level, written in about 30 %
-    // less time (2000-stroke run: 32.4 vs 30.2 MB, 0.72 vs 1.0 s)
-    let opts = mcap::WriteOptions::new()
-        .compression(Some(mcap::Compression::Zstd))
-        .compression_level(1)
-        .profile("layered-depth")
-        .chunk_size(Some(4 << 20));
-    let mut out = Out {
-        w: mcap::Writer::with_options(writer, opts).map_err(werr)?,
-        seq: BTreeMap::new(),
-        buf: Vec::with_capacity(4096),
-    };
-    // the URDFs
-    for side in Side::BOTH {
-        let urdf = placement
-            .arm(side)
-            .model
-            .urdf_string()
-            .map_err(|e| SchedError::kin(format!("{side} arm URDF"), e))?;
-        out.w
-            .attach(&mcap::Attachment {
-                log_time: 0,
-                create_time: 0,
-                name: format!("{}ur5e.urdf", side.prefix()),
-                media_type: "application/xml".into(),
-                data: Cow::Owned(urdf.into_bytes()),
-            })
-            .map_err(werr)?;
-    }
-    let summary_json = serde_json::to_value(&run.summary).map_err(werr)?;
-    let mut meta = BTreeMap::new();
-    if let Some(obj) = summary_json.as_object() {
-        for (k, v) in obj {
-            meta.insert(k.clone(), v.to_string());
-        }
-    }
-    out.w
-        .write_metadata(&mcap::records::Metadata {
-            name: "run_summary".into(),
-            metadata: meta,
-        })
-        .map_err(werr)?;
-
-    let ch = Channels {
-        joints: [
-            out.channel::<JointStates>("/left/joint_states")?,
-            out.channel::<JointStates>("/right/joint_states")?,
-        ],
-        tf: out.channel::<FrameTransforms>("/tf")?,
-        scene: out.channel::<SceneUpdate>("/scene")?,
-        image: out.channel::<CompressedImage>("/canvas/image")?,
-    };
-    // the plan topics, with ld-core's schemas: copied from its own plan.mcap encoding
-    let plan_bytes = ld_core::plan_io::plan_to_mcap_bytes(plan, &|i| {
-        ns(sched.stroke_times_s.get(i).map_or(0.0, |t| t.0))
-    })
-    .map_err(werr)?;
-    let mut plan_channels: BTreeMap<String, u16> = BTreeMap::new();
-    let mut plan_meta: Option<Vec<u8>> = None;
-    let mut plan_strokes: Vec<Vec<u8>> = vec![Vec::new(); plan.strokes.len()];
-    for msg in mcap::MessageStream::new(&plan_bytes).map_err(werr)? {
-        let msg = msg.map_err(werr)?;
-        let topic = msg.channel.topic.clone();
-        if !plan_channels.contains_key(&topic) {
-            let sid = match &msg.channel.schema {
-                Some(s) => out
-                    .w
-                    .add_schema(&s.name, &s.encoding, &s.data)
-                    .map_err(werr)?,
-                None => 0,
-            };
-            let cid = out
-                .w
-                .add_channel(sid, &topic, &msg.channel.message_encoding, &BTreeMap::new())
-                .map_err(werr)?;
-            plan_channels.insert(topic.clone(), cid);
-        }
-        if topic == ld_core::plan_io::META_TOPIC {
-            plan_meta = Some(msg.data.into_owned());
-        } else if topic == ld_core::plan_io::STROKE_TOPIC {
-            let i = msg.sequence as usize;
-            if let Some(slot) = plan_strokes.get_mut(i) {
-                *slot = msg.data.into_owned();
-            }
-        }
-    }
-    let meta_ch = plan_channels.get(ld_core::plan_io::META_TOPIC).copied();
-    let stroke_ch = plan_channels.get(ld_core::plan_io::STROKE_TOPIC).copied();
-
-    // events in time order
-    let mut events: Vec<(u64, u8, Event)> = Vec::new();
-    let mut done: Vec<(f64, usize)> = sched
-        .stroke_times_s
-        .iter()
-        .enumerate()
-        .map(|(i, t)| (t.1, i))
-        .collect();
-    done.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-    for (k, &(t, i)) in done.iter().enumerate() {
-        events.push((ns(t), 1, Event::StrokeDone(i)));
-        if (k + 1) % params.snapshot_every.max(1) == 0 || k + 1 == done.len() {
-            events.push((ns(t), 2, Event::Snapshot));
-        }
-    }
-    for (i, t) in sched.stroke_times_s.iter().enumerate() {
-        events.push((ns(t.0), 0, Event::PlanStroke(i)));
-    }
-    events.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.cmp(&b.1)));
-
-    // t = 0: plan meta, static scene
-    if let (Some(c), Some(m)) = (meta_ch, &plan_meta) {
-        out.raw(c, 0, m)?;
-    }
-    out.msg(ch.scene, 0, &static_scene(plan, placement, ts(0)))?;
-
-    let canvas_px = [plan.meta.canvas.width_px, plan.meta.canvas.height_px];
-    let mut canvas = Canvas::new(canvas_px[0], canvas_px[1]).map_err(werr)?;
-    let map = placement
-        .px_to_mm([canvas_px[0] as f64, canvas_px[1] as f64])
-        .map_err(|e| SchedError::kin("canvas", e))?;
-    let mut ev = events.into_iter().peekable();
-    let rate = params.effective_rate_hz(makespan);
-    let dt = 1.0 / rate;
-    let ticks = (makespan / dt).ceil() as usize + 1;
-    let mut cursor = [0usize; 2];
-    let mut poses: Vec<Pose> = Vec::new();
-    let world_from_canvas = *placement.world_from_canvas();
-    let tip_from = [
-        placement.arm(Side::Left).tool0_from_tip,
-        placement.arm(Side::Right).tool0_from_tip,
-    ];
-    for k in 0..ticks {
-        let t = (k as f64 * dt).min(makespan);
+    let timeline = &run.schedule.timeline;
+    let mut out = RunWriter::new(writer, plan, placement, run)?;
+    out.plan_meta()?;
+    out.static_scene()?;
+    let mut events = events(&run.schedule.stroke_times_s, params.snapshot_every).into_iter();
+    let mut next = events.next();
+    let rate = params.effective_rate_hz(timeline.makespan_s());
+    let mut cursors = PerArm::from_fn(|side| timeline.arm(side).cursor());
+    for t in timeline.sample_times(1.0 / rate).iter() {
         let t_ns = ns(t);
-        while let Some((te, _, _)) = ev.peek() {
-            if *te > t_ns {
-                break;
-            }
-            let Some((te, _, e)) = ev.next() else { break };
-            match e {
-                Event::PlanStroke(i) => {
-                    if let (Some(c), Some(d)) = (stroke_ch, plan_strokes.get(i)) {
-                        out.raw(c, te, d)?;
-                    }
-                }
-                Event::StrokeDone(i) => {
-                    let s = &plan.strokes[i];
-                    canvas.draw(s);
-                    out.msg(ch.scene, te, &stroke_entity(s, &map, ts(te)))?;
-                }
-                Event::Snapshot => {
-                    let png = ld_core::artifacts::png_bytes(&canvas.to_rgb()).map_err(werr)?;
-                    let img = CompressedImage {
-                        timestamp: Some(ts(te)),
-                        frame_id: "canvas".into(),
-                        data: png.into(),
-                        format: "png".into(),
-                    };
-                    out.msg(ch.image, te, &img)?;
-                }
-            }
+        while let Some(e) = next.filter(|e| e.t_ns <= t_ns) {
+            out.event(e)?;
+            next = events.next();
         }
-        let stamp = ts(t_ns);
-        let mut tf = FrameTransforms {
-            transforms: Vec::with_capacity(24),
-        };
-        tf.transforms
-            .push(transform("world", "canvas", &world_from_canvas, stamp));
-        for side in Side::BOTH {
-            let i = side.index();
-            let arm = timeline.arm(side);
-            let segs = &arm.segments;
-            while cursor[i] + 1 < segs.len() && segs[cursor[i] + 1].t0_s <= t {
-                cursor[i] += 1;
-            }
-            let (q, v) = match segs.get(cursor[i]) {
-                Some(seg) => {
-                    let q = seg.q_at(t);
-                    let h = 1e-3;
-                    let q2 = seg.q_at(t + h);
-                    let mut v = [0.0; 6];
-                    if seg.moving() && t + h <= seg.t1_s() {
-                        for j in 0..6 {
-                            v[j] = (q2[j] - q[j]) / h;
-                        }
-                    }
-                    (q, v)
-                }
-                None => (arm.q0, [0.0; 6]),
-            };
-            let model = &placement.arm(side).model;
-            let names = model.joint_names();
-            let js = JointStates {
-                timestamp: Some(stamp),
-                joints: (0..6)
-                    .map(|j| JointState {
-                        name: names[j].clone(),
-                        position: Some(q[j]),
-                        velocity: Some(v[j]),
-                        ..Default::default()
-                    })
-                    .collect(),
-            };
-            out.msg(ch.joints[i], t_ns, &js)?;
-            // transforms: world -> base, then each URDF joint parent -> child
-            model.link_poses_into(&q, &mut poses);
-            let links = model.links();
-            let root = &links[0].name;
-            tf.transforms.push(transform(
-                "world",
-                root,
-                &placement.arm(side).world_from_base,
-                stamp,
-            ));
-            for cj in model.chain() {
-                let rel = poses[cj.parent_link].inverse() * poses[cj.child_link];
-                tf.transforms.push(transform(
-                    &links[cj.parent_link].name,
-                    &links[cj.child_link].name,
-                    &rel,
-                    stamp,
-                ));
-            }
-            if let Some(last) = links.last() {
-                tf.transforms.push(transform(
-                    &last.name,
-                    &format!("{}pen_tip", side.prefix()),
-                    &tip_from[i],
-                    stamp,
-                ));
-            }
-        }
-        out.msg(ch.tf, t_ns, &tf)?;
+        out.arm_states(t, &mut cursors)?;
     }
-    // anything left (rounding at the very end)
-    for (te, _, e) in ev {
-        if let Event::PlanStroke(i) = e
-            && let (Some(c), Some(d)) = (stroke_ch, plan_strokes.get(i))
-        {
-            out.raw(c, te, d)?;
+    // plan messages left (rounding at the very end)
+    for e in next.into_iter().chain(events) {
+        if let Happening::PlanStroke(i) = e.what {
+            out.plan_stroke(i, e.t_ns)?;
         }
     }
-    out.w.finish().map_err(werr)?;
-    Ok(())
+    out.finish()
 }
 
 /// The finished stroke as a line on the canvas (frame `canvas`, metres, just above the paper).
-fn stroke_entity(s: &ld_core::Stroke, map: &ld_kin::PxToMm, stamp: Timestamp) -> SceneUpdate {
+fn stroke_entity(s: &ld_core::Stroke, map: &PxToMm, stamp: Timestamp) -> SceneUpdate {
     let points = s
         .points
         .iter()

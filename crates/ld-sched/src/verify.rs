@@ -9,13 +9,14 @@
 
 use std::collections::BTreeSet;
 
-use ld_kin::{Placement, Pose, Side};
+use ld_kin::{PerArm, Placement, Pose, Side};
 use nalgebra::{Point3, Vector3};
 
 use crate::body::ArmBody;
 use crate::capsules::{Capsule, segment_rectangle_distance};
 use crate::error::{Result, SchedError};
-use crate::timeline::{Activity, ArmTimeline, RackStep, Timeline};
+use crate::run::{finite, non_negative, positive};
+use crate::timeline::{Activity, ArmTimeline, Cursor, RackStep, SampleTimes, Timeline};
 
 /// Default clearance above the table and the canvas (mm).
 pub const TABLE_MARGIN_MM: f64 = 5.0;
@@ -44,6 +45,15 @@ impl VerifyParams {
             sample_interval_s: c.safety.sample_interval_s,
             table_z_m: c.canvas.origin_m[2],
         }
+    }
+
+    /// `SchedError::Param` naming the first parameter out of range: the margins are finite
+    /// numbers ≥ 0, the interval a finite number > 0, the table height finite.
+    pub fn validate(&self) -> Result<()> {
+        non_negative("arm_margin_mm", self.arm_margin_mm)?;
+        non_negative("table_margin_mm", self.table_margin_mm)?;
+        positive("sample_interval_s", self.sample_interval_s)?;
+        finite("table_z_m", self.table_z_m)
     }
 }
 
@@ -94,6 +104,24 @@ impl Closest {
     }
 }
 
+/// A sample that misses its margin: which check, the closest approach there, and the margin.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Violation {
+    /// Which check.
+    pub check: Check,
+    /// The approach (its distance below the margin).
+    pub closest: Closest,
+    /// The required distance (mm).
+    pub required_mm: f64,
+}
+
+impl Violation {
+    /// By how much it misses its margin (mm).
+    pub fn miss_mm(&self) -> f64 {
+        self.required_mm - self.closest.distance_mm
+    }
+}
+
 /// What verification found.
 #[derive(Debug, Clone, PartialEq)]
 pub struct VerifyReport {
@@ -109,8 +137,8 @@ pub struct VerifyReport {
     pub arm_canvas: Closest,
     /// Samples in violation, per check.
     pub violations: usize,
-    /// The worst violation (by how much it misses its margin), if any, with its check.
-    pub worst: Option<(Check, Closest, f64)>,
+    /// The worst violation (by how much it misses its margin), if any.
+    pub worst: Option<Violation>,
     /// Strokes active (or next) for either arm at violating samples.
     pub offending_strokes: BTreeSet<usize>,
 }
@@ -120,10 +148,14 @@ impl VerifyReport {
     pub fn check(&self, rounds: usize) -> Result<()> {
         match &self.worst {
             None => Ok(()),
-            Some((check, c, required)) => Err(SchedError::Unsafe {
+            Some(Violation {
+                check,
+                closest: c,
+                required_mm,
+            }) => Err(SchedError::Unsafe {
                 what: format!("{} ({})", c.what, check.name()),
                 distance_mm: c.distance_mm,
-                required_mm: *required,
+                required_mm: *required_mm,
                 time_s: c.time_s,
                 x: c.point_m[0],
                 y: c.point_m[1],
@@ -160,11 +192,256 @@ fn stroke_near(arm: &ArmTimeline, i: usize) -> Option<usize> {
         })
 }
 
-struct Canvas {
+impl VerifyReport {
+    /// Nothing found yet over `samples` samples every `sample_interval_s`.
+    fn empty(samples: usize, sample_interval_s: f64) -> Self {
+        Self {
+            samples,
+            sample_interval_s,
+            arm_arm: Closest::none(),
+            arm_table: Closest::none(),
+            arm_canvas: Closest::none(),
+            violations: 0,
+            worst: None,
+            offending_strokes: BTreeSet::new(),
+        }
+    }
+
+    /// Takes in what another part of the timeline found.
+    fn merge(&mut self, other: VerifyReport) {
+        for (mine, theirs) in [
+            (&mut self.arm_arm, other.arm_arm),
+            (&mut self.arm_table, other.arm_table),
+            (&mut self.arm_canvas, other.arm_canvas),
+        ] {
+            if theirs.distance_mm < mine.distance_mm {
+                *mine = theirs;
+            }
+        }
+        self.violations += other.violations;
+        self.offending_strokes.extend(other.offending_strokes);
+        let miss = |w: &Option<Violation>| w.as_ref().map_or(0.0, Violation::miss_mm);
+        if miss(&other.worst) > miss(&self.worst) {
+            self.worst = other.worst;
+        }
+    }
+
+    fn closest_mut(&mut self, check: Check) -> &mut Closest {
+        match check {
+            Check::ArmArm => &mut self.arm_arm,
+            Check::ArmTable => &mut self.arm_table,
+            Check::ArmCanvas => &mut self.arm_canvas,
+        }
+    }
+}
+
+/// The canvas rectangle in the world: `origin + s·u + t·v`, s, t ∈ [0, 1].
+struct CanvasRect {
     origin: Vector3<f64>,
     u: Vector3<f64>,
     v: Vector3<f64>,
     normal: Vector3<f64>,
+}
+
+impl CanvasRect {
+    fn new(placement: &Placement) -> Self {
+        let c = placement.cell();
+        let wfc: &Pose = placement.world_from_canvas();
+        Self {
+            origin: wfc.translation.vector,
+            u: wfc.rotation * Vector3::x() * (c.canvas.width_mm * 1e-3),
+            v: wfc.rotation * Vector3::y() * (c.canvas.height_mm * 1e-3),
+            normal: wfc.rotation * Vector3::z(),
+        }
+    }
+}
+
+/// One arm at the current sample: its capsules, kept while it stands still.
+struct ArmAtSample<'a> {
+    arm: &'a ArmTimeline,
+    cursor: Cursor<'a>,
+    /// Index of the segment active at the current sample.
+    segment: usize,
+    body: ArmBody,
+    caps: Vec<Capsule>,
+    /// The segment whose standstill capsules `caps` holds.
+    held: Option<usize>,
+    /// The pen is meant to touch in the current segment.
+    touching: bool,
+}
+
+impl<'a> ArmAtSample<'a> {
+    fn new(placement: &Placement, timeline: &'a Timeline, side: Side, t_start: f64) -> Self {
+        let arm = timeline.arm(side);
+        Self {
+            arm,
+            cursor: arm.cursor_at(t_start),
+            segment: 0,
+            body: ArmBody::new(placement, side),
+            caps: Vec::new(),
+            held: None,
+            touching: false,
+        }
+    }
+
+    /// Moves to run time `t`: the capsules there (an arm standing still — a wait, or done
+    /// before the other — keeps those it has).
+    fn update(&mut self, placement: &Placement, t: f64) {
+        let Some(i) = self.cursor.advance(t) else {
+            // no segments: standing at its start all along
+            if self.held.is_none() {
+                self.body
+                    .capsules_into(placement, &self.arm.q0, &mut self.caps);
+                self.held = Some(0);
+            }
+            return;
+        };
+        self.segment = i;
+        let segs = &self.arm.segments;
+        let seg = &segs[i];
+        let still = !seg.moving() || t >= seg.t1_s() && i + 1 == segs.len();
+        if still && self.held == Some(i) {
+            return;
+        }
+        self.touching = pen_touches(&seg.activity);
+        self.body
+            .capsules_into(placement, &seg.q_at(t), &mut self.caps);
+        self.held = still.then_some(i);
+    }
+
+    /// The stroke the arm is at (or heading to) at the current sample.
+    fn stroke(&self) -> Option<usize> {
+        if self.arm.segments.is_empty() {
+            None
+        } else {
+            stroke_near(self.arm, self.segment)
+        }
+    }
+}
+
+/// The closest approaches and the violations found over some samples.
+struct Tally {
+    report: VerifyReport,
+    /// The worst violation's miss (m).
+    worst_miss_m: f64,
+}
+
+impl Tally {
+    /// Records a distance `d_m` of `check` at time `t` against `required_m`; `true` if it
+    /// violates. `what` and `point` name the pair and where, when needed.
+    fn consider(
+        &mut self,
+        check: Check,
+        t: f64,
+        d_m: f64,
+        required_m: f64,
+        what: &dyn Fn() -> String,
+        point: &dyn Fn() -> [f64; 3],
+    ) -> bool {
+        let closest = || Closest {
+            distance_mm: d_m * 1e3,
+            time_s: t,
+            what: what(),
+            point_m: point(),
+        };
+        let best = self.report.closest_mut(check);
+        if d_m < best.distance_mm * 1e-3 {
+            *best = closest();
+        }
+        let violated = d_m < required_m;
+        let miss = required_m - d_m;
+        if violated && miss > self.worst_miss_m {
+            self.worst_miss_m = miss;
+            self.report.worst = Some(Violation {
+                check,
+                closest: closest(),
+                required_mm: required_m * 1e3,
+            });
+        }
+        violated
+    }
+
+    /// Every pair of the two arms' capsules (skipping pairs whose bounding spheres are
+    /// farther apart than both the margin and the closest approach so far); `true` if some
+    /// pair violates the margin.
+    fn arm_arm(&mut self, t: f64, arms: &PerArm<ArmAtSample<'_>>, margin_m: f64) -> bool {
+        let (l, r) = (&arms.left, &arms.right);
+        let mut violated = false;
+        for (ia, ca) in l.caps.iter().enumerate() {
+            let ma = (ca.a + ca.b) * 0.5;
+            let ha = 0.5 * (ca.b - ca.a).norm() + ca.radius_m;
+            for (ib, cb) in r.caps.iter().enumerate() {
+                let mb = (cb.a + cb.b) * 0.5;
+                let hb = 0.5 * (cb.b - cb.a).norm() + cb.radius_m;
+                let lower = (ma - mb).norm() - ha - hb;
+                if lower >= margin_m && lower * 1e3 >= self.report.arm_arm.distance_mm {
+                    continue;
+                }
+                violated |= self.consider(
+                    Check::ArmArm,
+                    t,
+                    ca.distance(cb),
+                    margin_m,
+                    &|| format!("{} / {}", l.body.parts[ia].name, r.body.parts[ib].name),
+                    &|| ca.closest_midpoint(cb).into(),
+                );
+            }
+        }
+        violated
+    }
+
+    /// One arm's capsules against the table (the mounted parts left out) and the canvas (the
+    /// pen left out while it is meant to touch); `true` if one violates the margin.
+    fn arm_surroundings(
+        &mut self,
+        t: f64,
+        arm: &ArmAtSample<'_>,
+        canvas: &CanvasRect,
+        params: &VerifyParams,
+    ) -> bool {
+        let margin_m = params.table_margin_mm * 1e-3;
+        let mut violated = false;
+        for (cp, part) in arm.caps.iter().zip(&arm.body.parts) {
+            if part.pen && arm.touching {
+                continue;
+            }
+            if !part.mounted {
+                violated |= self.consider(
+                    Check::ArmTable,
+                    t,
+                    cp.height_above(params.table_z_m),
+                    margin_m,
+                    &|| format!("{} / the table", part.name),
+                    &|| {
+                        if cp.a.z < cp.b.z {
+                            cp.a.into()
+                        } else {
+                            cp.b.into()
+                        }
+                    },
+                );
+            }
+            // the canvas: its plane distance is a lower bound of the rectangle distance
+            let plane = (cp.a - canvas.origin)
+                .dot(&canvas.normal)
+                .min((cp.b - canvas.origin).dot(&canvas.normal))
+                - cp.radius_m;
+            if plane >= margin_m && plane * 1e3 >= self.report.arm_canvas.distance_mm {
+                continue;
+            }
+            let (d, p) =
+                segment_rectangle_distance(&cp.a, &cp.b, &canvas.origin, &canvas.u, &canvas.v);
+            violated |= self.consider(
+                Check::ArmCanvas,
+                t,
+                d - cp.radius_m,
+                margin_m,
+                &|| format!("{} / the canvas", part.name),
+                &|| p.into(),
+            );
+        }
+        violated
+    }
 }
 
 /// Verifies `timeline`: every sample from t = 0 to the makespan, split over the available
@@ -174,25 +451,20 @@ pub fn verify(
     placement: &Placement,
     params: &VerifyParams,
 ) -> Result<VerifyReport> {
-    let dt = params.sample_interval_s;
-    if !(dt.is_finite() && dt > 0.0) {
-        return Err(SchedError::Param {
-            name: "sample_interval_s",
-            reason: format!("must be a finite number > 0 (got {dt})"),
-        });
-    }
-    let makespan = timeline.makespan_s();
-    let n = (makespan / dt).ceil() as usize + 1;
+    params.validate()?;
+    let times = timeline.sample_times(params.sample_interval_s);
+    let n = times.count;
     let threads = std::thread::available_parallelism()
         .map_or(1, std::num::NonZeroUsize::get)
         .clamp(1, 8)
         .min(n.div_ceil(2000).max(1));
     let per = n.div_ceil(threads);
+    let times = &times;
     let parts: Vec<VerifyReport> = std::thread::scope(|scope| {
         let handles: Vec<_> = (0..threads)
             .map(|i| {
-                let (k0, k1) = (i * per, ((i + 1) * per).min(n));
-                scope.spawn(move || verify_range(timeline, placement, params, k0, k1))
+                let ks = i * per..((i + 1) * per).min(n);
+                scope.spawn(move || verify_range(timeline, placement, params, times, ks))
             })
             .collect();
         handles
@@ -203,222 +475,48 @@ pub fn verify(
     let mut it = parts.into_iter();
     let mut report = it
         .next()
-        .unwrap_or_else(|| verify_range(timeline, placement, params, 0, 0));
+        .unwrap_or_else(|| verify_range(timeline, placement, params, times, 0..0));
     for r in it {
-        for (mine, theirs) in [
-            (&mut report.arm_arm, r.arm_arm),
-            (&mut report.arm_table, r.arm_table),
-            (&mut report.arm_canvas, r.arm_canvas),
-        ] {
-            if theirs.distance_mm < mine.distance_mm {
-                *mine = theirs;
-            }
-        }
-        report.violations += r.violations;
-        report.offending_strokes.extend(r.offending_strokes);
-        let miss = |w: &Option<(Check, Closest, f64)>| {
-            w.as_ref().map_or(0.0, |(_, c, req)| req - c.distance_mm)
-        };
-        if miss(&r.worst) > miss(&report.worst) {
-            report.worst = r.worst;
-        }
+        report.merge(r);
     }
     report.samples = n;
     Ok(report)
 }
 
-/// Verifies samples `k0..k1`.
+/// Verifies samples `ks` of `times`.
 fn verify_range(
     timeline: &Timeline,
     placement: &Placement,
     params: &VerifyParams,
-    k0: usize,
-    k1: usize,
+    times: &SampleTimes,
+    ks: std::ops::Range<usize>,
 ) -> VerifyReport {
-    let dt = params.sample_interval_s;
-    let makespan = timeline.makespan_s();
-    let mut bodies = [
-        ArmBody::new(placement, Side::Left),
-        ArmBody::new(placement, Side::Right),
-    ];
-    let c = placement.cell();
-    let wfc: &Pose = placement.world_from_canvas();
-    let canvas = Canvas {
-        origin: wfc.translation.vector,
-        u: wfc.rotation * Vector3::x() * (c.canvas.width_mm * 1e-3),
-        v: wfc.rotation * Vector3::y() * (c.canvas.height_mm * 1e-3),
-        normal: wfc.rotation * Vector3::z(),
+    let canvas = CanvasRect::new(placement);
+    let arm_margin_m = params.arm_margin_mm * 1e-3;
+    let t_start = times.at(ks.start);
+    let mut arms = PerArm::from_fn(|side| ArmAtSample::new(placement, timeline, side, t_start));
+    let mut tally = Tally {
+        report: VerifyReport::empty(ks.len(), params.sample_interval_s),
+        worst_miss_m: 0.0,
     };
-    let arm_margin = params.arm_margin_mm * 1e-3;
-    let table_margin = params.table_margin_mm * 1e-3;
-    let mut caps: [Vec<Capsule>; 2] = [Vec::new(), Vec::new()];
-    let t_start = (k0 as f64 * dt).min(makespan);
-    let mut cursor = [
-        timeline.arm(Side::Left).segment_at(t_start).unwrap_or(0),
-        timeline.arm(Side::Right).segment_at(t_start).unwrap_or(0),
-    ];
-    let mut report = VerifyReport {
-        samples: k1.saturating_sub(k0),
-        sample_interval_s: dt,
-        arm_arm: Closest::none(),
-        arm_table: Closest::none(),
-        arm_canvas: Closest::none(),
-        violations: 0,
-        worst: None,
-        offending_strokes: BTreeSet::new(),
-    };
-    let mut worst_miss = 0.0;
-    // the segment whose standstill capsules `caps` holds, per arm
-    let mut held: [Option<usize>; 2] = [None, None];
-    let mut touching = [false; 2];
-    for k in k0..k1 {
-        let t = (k as f64 * dt).min(makespan);
+    for t in times.range(ks) {
         for side in Side::BOTH {
-            let i = side.index();
-            let arm = timeline.arm(side);
-            let segs = &arm.segments;
-            while cursor[i] + 1 < segs.len() && segs[cursor[i] + 1].t0_s <= t {
-                cursor[i] += 1;
-            }
-            // an arm standing still (a wait, or done before the other) keeps its capsules
-            let still = segs.is_empty()
-                || !segs[cursor[i]].moving()
-                || t >= segs[cursor[i]].t1_s() && cursor[i] + 1 == segs.len();
-            if still && held[i] == Some(cursor[i]) {
-                continue;
-            }
-            let q = if segs.is_empty() {
-                arm.q0
-            } else {
-                touching[i] = pen_touches(&segs[cursor[i]].activity);
-                segs[cursor[i]].q_at(t)
-            };
-            bodies[i].capsules_into(placement, &q, &mut caps[i]);
-            held[i] = still.then_some(cursor[i]);
+            arms[side].update(placement, t);
         }
-        let mut violated = false;
-        let mut consider = |check: Check,
-                            d: f64,
-                            required: f64,
-                            what: &dyn Fn() -> String,
-                            point: &dyn Fn() -> [f64; 3],
-                            report: &mut VerifyReport| {
-            let best = match check {
-                Check::ArmArm => &mut report.arm_arm,
-                Check::ArmTable => &mut report.arm_table,
-                Check::ArmCanvas => &mut report.arm_canvas,
-            };
-            if d < best.distance_mm * 1e-3 {
-                *best = Closest {
-                    distance_mm: d * 1e3,
-                    time_s: t,
-                    what: what(),
-                    point_m: point(),
-                };
-            }
-            if d < required {
-                violated = true;
-                let miss = required - d;
-                if miss > worst_miss {
-                    worst_miss = miss;
-                    report.worst = Some((
-                        check,
-                        Closest {
-                            distance_mm: d * 1e3,
-                            time_s: t,
-                            what: what(),
-                            point_m: point(),
-                        },
-                        required * 1e3,
-                    ));
-                }
-            }
-        };
-        // arm–arm
-        for (ia, ca) in caps[0].iter().enumerate() {
-            let ma = (ca.a + ca.b) * 0.5;
-            let ha = 0.5 * (ca.b - ca.a).norm() + ca.radius_m;
-            for (ib, cb) in caps[1].iter().enumerate() {
-                let mb = (cb.a + cb.b) * 0.5;
-                let hb = 0.5 * (cb.b - cb.a).norm() + cb.radius_m;
-                let lower = (ma - mb).norm() - ha - hb;
-                if lower >= arm_margin && lower * 1e3 >= report.arm_arm.distance_mm {
-                    continue;
-                }
-                let d = ca.distance(cb);
-                consider(
-                    Check::ArmArm,
-                    d,
-                    arm_margin,
-                    &|| {
-                        format!(
-                            "{} / {}",
-                            bodies[0].parts[ia].name, bodies[1].parts[ib].name
-                        )
-                    },
-                    &|| ca.closest_midpoint(cb).into(),
-                    &mut report,
-                );
-            }
-        }
-        // arm–table and arm–canvas
+        let mut violated = tally.arm_arm(t, &arms, arm_margin_m);
         for side in Side::BOTH {
-            let i = side.index();
-            for (ip, cp) in caps[i].iter().enumerate() {
-                let part = &bodies[i].parts[ip];
-                if part.pen && touching[i] {
-                    continue;
-                }
-                if !part.mounted {
-                    let d = cp.height_above(params.table_z_m);
-                    consider(
-                        Check::ArmTable,
-                        d,
-                        table_margin,
-                        &|| format!("{} / the table", part.name),
-                        &|| {
-                            if cp.a.z < cp.b.z {
-                                cp.a.into()
-                            } else {
-                                cp.b.into()
-                            }
-                        },
-                        &mut report,
-                    );
-                }
-                // the canvas: its plane distance is a lower bound of the rectangle distance
-                let plane = (cp.a - canvas.origin)
-                    .dot(&canvas.normal)
-                    .min((cp.b - canvas.origin).dot(&canvas.normal))
-                    - cp.radius_m;
-                if plane >= table_margin && plane * 1e3 >= report.arm_canvas.distance_mm {
-                    continue;
-                }
-                let (d, p) =
-                    segment_rectangle_distance(&cp.a, &cp.b, &canvas.origin, &canvas.u, &canvas.v);
-                consider(
-                    Check::ArmCanvas,
-                    d - cp.radius_m,
-                    table_margin,
-                    &|| format!("{} / the canvas", part.name),
-                    &|| p.into(),
-                    &mut report,
-                );
-            }
+            violated |= tally.arm_surroundings(t, &arms[side], &canvas, params);
         }
         if violated {
-            report.violations += 1;
+            tally.report.violations += 1;
             for side in Side::BOTH {
-                let arm = timeline.arm(side);
-                if !arm.segments.is_empty()
-                    && let Some(s) = stroke_near(arm, cursor[side.index()])
-                {
-                    report.offending_strokes.insert(s);
+                if let Some(s) = arms[side].stroke() {
+                    tally.report.offending_strokes.insert(s);
                 }
             }
         }
     }
-    report
+    tally.report
 }
 
 /// World position of a canvas-mm point (for reporting).

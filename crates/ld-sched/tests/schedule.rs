@@ -9,8 +9,9 @@
 use std::sync::OnceLock;
 
 use ld_core::{Plan, PlanParams, Stroke};
-use ld_kin::{Placement, Side};
+use ld_kin::{PerArm, Placement, Side};
 use ld_sched::body::ArmBody;
+use ld_sched::handshake::{SyncPoint, Window, sync_points, windows};
 use ld_sched::scheduler::Overrides;
 use ld_sched::zones::{Cuts, Zone};
 use ld_sched::{Activity, RunParams, SchedError, Segment, schedule, verify};
@@ -287,23 +288,23 @@ fn arms_draw_at_the_same_canvas_x_at_once_when_their_bodies_are_apart() {
 /// following the sync points exactly as the URScript programs do. Returns the real
 /// intervals of every window per arm, or `None` on a deadlock.
 fn execute(
-    windows: &[Vec<ld_sched::handshake::Window>; 2],
-    waits: &[Vec<bool>; 2],
-    points: &[Vec<ld_sched::handshake::SyncPoint>; 2],
-    factor: &dyn Fn(usize, usize) -> f64,
-) -> Option<[Vec<(f64, f64)>; 2]> {
-    let n = [windows[0].len(), windows[1].len()];
-    let mut next = [0usize; 2]; // next window to start
-    let mut running: [Option<f64>; 2] = [None, None]; // real end of the window under way
-    let mut reported = [0usize; 2];
-    let mut real: [Vec<(f64, f64)>; 2] = [vec![(0.0, 0.0); n[0]], vec![(0.0, 0.0); n[1]]];
-    let sync_at = |a: usize, w: usize| points[a].iter().find(|p| p.window == w);
+    windows: &PerArm<Vec<Window>>,
+    waits: &PerArm<Vec<bool>>,
+    points: &PerArm<Vec<SyncPoint>>,
+    factor: &dyn Fn(Side, usize) -> f64,
+) -> Option<PerArm<Vec<(f64, f64)>>> {
+    let n = windows.as_ref().map(Vec::len);
+    let mut next: PerArm<usize> = PerArm::default(); // next window to start
+    let mut running: PerArm<Option<f64>> = PerArm::default(); // real end of the window under way
+    let mut reported: PerArm<usize> = PerArm::default();
+    let mut real = n.map(|n| vec![(0.0, 0.0); n]);
+    let sync_at = |a: Side, w: usize| points[a].iter().find(|p| p.window == w);
     let mut t = 0.0;
     loop {
         let mut progressed = true;
         while progressed {
             progressed = false;
-            for a in 0..2 {
+            for a in Side::BOTH {
                 if running[a].is_some() {
                     continue;
                 }
@@ -313,7 +314,7 @@ fn execute(
                         reported[a] = p.window;
                         progressed = true;
                     }
-                    if reported[1 - a] < p.need {
+                    if reported[a.other()] < p.need {
                         continue;
                     }
                 }
@@ -336,7 +337,8 @@ fn execute(
             }
         }
         // the next window to end
-        let Some((a, end)) = (0..2)
+        let Some((a, end)) = Side::BOTH
+            .into_iter()
             .filter_map(|a| running[a].map(|e| (a, e)))
             .min_by(|x, y| x.1.total_cmp(&y.1))
         else {
@@ -356,7 +358,6 @@ proptest! {
         strokes in strokes_strategy(),
         speeds in proptest::collection::vec(0.2f64..4.0, 64),
     ) {
-        use ld_sched::handshake::{sync_points, windows};
         let plan = plan_with(strokes);
         let p = wide_cell();
         let mut params = RunParams::for_placement(&p);
@@ -364,32 +365,32 @@ proptest! {
         params.arms = ld_sched::Arms::Both;
         let run = ld_sched::run(&plan, &p, &params).unwrap();
         let tl = &run.schedule.timeline;
-        let w = [windows(&tl.arms[0]), windows(&tl.arms[1])];
-        let waits = [0, 1].map(|a| {
-            w[a].iter().map(|x| !tl.arms[a].segments[x.segment].moving()).collect::<Vec<_>>()
+        let w = PerArm::from_fn(|side| windows(tl.arm(side)));
+        let waits = PerArm::from_fn(|side| {
+            w[side].iter().map(|x| !tl.arm(side).segments[x.segment].moving()).collect::<Vec<_>>()
         });
         let points = sync_points(tl);
-        let factor = |a: usize, i: usize| speeds[(i * 7 + a * 31) % speeds.len()];
+        let factor = |a: Side, i: usize| speeds[(i * 7 + a.index() * 31) % speeds.len()];
         let real = execute(&w, &waits, &points, &factor);
         prop_assert!(real.is_some(), "deadlock");
         let real = real.unwrap();
         // every pair of windows under way at the same real time overlaps in planned time
         let mut j0 = 0;
-        for (i, &(a0, a1)) in real[0].iter().enumerate() {
+        for (i, &(a0, a1)) in real.left.iter().enumerate() {
             if a1 <= a0 {
                 continue;
             }
-            while j0 < real[1].len() && real[1][j0].1 <= a0 {
+            while j0 < real.right.len() && real.right[j0].1 <= a0 {
                 j0 += 1;
             }
-            for (j, &(b0, b1)) in real[1].iter().enumerate().skip(j0) {
+            for (j, &(b0, b1)) in real.right.iter().enumerate().skip(j0) {
                 if b0 >= a1 {
                     break;
                 }
                 if b1 <= b0 || b1 <= a0 {
                     continue;
                 }
-                let (l, r) = (w[0][i], w[1][j]);
+                let (l, r) = (w.left[i], w.right[j]);
                 prop_assert!(l.t0_s < r.t1_s + 1e-9 && r.t0_s < l.t1_s + 1e-9,
                     "left window {} (planned {:.2}..{:.2}) and right window {} (planned {:.2}..{:.2}) run together at {:.2} s",
                     i, l.t0_s, l.t1_s, j, r.t0_s, r.t1_s, a0.max(b0));
