@@ -5,6 +5,7 @@
 
 use std::collections::HashMap;
 
+use ld_core::comparison::same_strokes;
 use ld_core::plan_io::{
     plan_from_mcap_bytes, plan_to_mcap_bytes, read_plan, write_plan_json, write_plan_mcap,
 };
@@ -88,14 +89,13 @@ fn every_order_draws_the_same_strokes() {
         &mut |_, _, _| {},
     )
     .unwrap();
-    let key = |s: &ld_core::Stroke| format!("{:?}{:?}{}", s.points, s.rgb, s.segment);
-    let mut want: Vec<String> = base.plan.strokes.iter().map(key).collect();
-    want.sort();
     for order in Order::ALL {
         let p = plan_scene(&scene, &params(200, Some(3), order), &mut |_, _, _| {}).unwrap();
-        let mut got: Vec<String> = p.plan.strokes.iter().map(key).collect();
-        got.sort();
-        assert_eq!(got, want, "{order} draws other strokes");
+        // The same strokes, in any order and direction (the cell tour may reverse some).
+        assert!(
+            same_strokes(&[&base.plan, &p.plan]),
+            "{order} draws other strokes"
+        );
         assert!(p.plan.strokes.iter().enumerate().all(|(i, s)| s.index == i));
         assert_eq!(p.snapshots.last().unwrap().1, p.image);
     }
@@ -292,20 +292,9 @@ fn grouping_colours_keeps_frames_and_cuts_pen_changes() {
         changes(&grouped.plan) <= n_frames * 4,
         "at most one change per colour per frame"
     );
-    let mut a: Vec<String> = plain
-        .plan
-        .strokes
-        .iter()
-        .map(|s| format!("{:?}", s.points))
-        .collect();
-    let mut b: Vec<String> = grouped
-        .plan
-        .strokes
-        .iter()
-        .map(|s| format!("{:?}", s.points))
-        .collect();
-    a.sort();
-    b.sort();
-    assert_eq!(a, b, "the same strokes");
+    assert!(
+        same_strokes(&[&plain.plan, &grouped.plan]),
+        "the same strokes"
+    );
     assert_eq!(grouped.snapshots.last().unwrap().1, grouped.image);
 }

@@ -54,8 +54,8 @@ pub struct EvalParams {
     /// Fractions of the strokes after which the canvas is scored (sorted on use; 1 is added
     /// when missing, for the final figures).
     pub checkpoints: Vec<f64>,
-    /// Largest |Δy| of a same-row step for raster monotonicity (px); `None`: the plan's
-    /// median stroke width.
+    /// Height of a row band for raster monotonicity (px); `None`: the plan's median stroke
+    /// width.
     pub row_band_px: Option<f64>,
     /// Canvas mm per px for the robot-facing figures; `None` leaves the mm figures out.
     pub mm_per_px: Option<f64>,

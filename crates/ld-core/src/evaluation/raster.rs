@@ -3,14 +3,15 @@
 //! A step from one stroke to the next (from centre a to centre b, [`super::locality`]'s
 //! centres, Δ = b − a in px, y down) is a *scan-line step* when it either
 //!
-//! - moves right along the same row band: |Δy| ≤ `row_band_px` and Δx > 0, or
-//! - starts a new row further down, back to the left: Δy > `row_band_px` and Δx < 0.
+//! - moves right along the same row band: |Δy| ≤ `row_band_px` / 2 and Δx > 0, or
+//! - starts a new row further down, back to the left: Δy > `row_band_px` / 2 and Δx < 0,
 //!
-//! Raster monotonicity is the share of scan-line steps among the N − 1 steps. A raster
-//! (rows top to bottom, left to right along each row, rows further apart than the band)
-//! scores 1; steps in uniformly random directions score about 1/4 plus the band's share
-//! of the directions (a short step lies inside the band more often than a long one).
-//! `row_band_px` defaults to the plan's median stroke width: a row of strokes of that width.
+//! where the row band is the horizontal band `row_band_px` tall centred on the stroke:
+//! one row of a raster drawn with strokes of that width (its default is the plan's median
+//! stroke width). Raster monotonicity is the share of scan-line steps among the N − 1 steps.
+//! A raster (rows top to bottom, left to right along each row, rows at least a band apart)
+//! scores 1; steps in uniformly random directions score about 1/4, plus a quarter of the
+//! share of directions that stay inside the band (more for short steps than long ones).
 
 use serde::Serialize;
 
@@ -20,13 +21,14 @@ use crate::plan::Stroke;
 /// Whether the step from `a` to `b` is a scan-line step (see the module doc).
 pub fn is_scan_line_step(a: [f64; 2], b: [f64; 2], row_band_px: f64) -> bool {
     let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
-    (dy.abs() <= row_band_px && dx > 0.0) || (dy > row_band_px && dx < 0.0)
+    let half = row_band_px / 2.0;
+    (dy.abs() <= half && dx > 0.0) || (dy > half && dx < 0.0)
 }
 
 /// The raster-monotonicity figures.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct RasterMonotonicity {
-    /// Largest |Δy| (px) of a step that stays on the same row.
+    /// Height of a row band (px): a step stays on its row when |Δy| ≤ half of it.
     pub row_band_px: f64,
     /// Steps measured (N − 1).
     pub steps: usize,
