@@ -34,7 +34,7 @@ $(VENV)/.test-installed: py/requirements-test.txt $(VENV)/.base-installed
 	$(PIP) install -r py/requirements-test.txt
 	touch $@
 
-$(NATIVE): $(VENV)/.test-installed py/Cargo.toml py/pyproject.toml Cargo.lock $(wildcard py/src/*.rs) $(wildcard crates/ld-core/src/*.rs)
+$(NATIVE): $(VENV)/.test-installed py/Cargo.toml py/pyproject.toml Cargo.lock $(wildcard py/src/*.rs) $(wildcard crates/ld-core/src/*.rs) $(wildcard crates/ld-core/src/*/*.rs)
 	VIRTUAL_ENV=$(abspath $(VENV)) $(VENV)/bin/maturin develop --release --locked -m py/Cargo.toml
 	touch $@
 
@@ -80,6 +80,7 @@ py-test: venv-test build $(NATIVE)
 
 bench: build
 	cargo bench -p ld-core --bench plan_2000
+	cargo bench -p ld-core --bench eval_2000
 
 clean:
 	rm -rf target out $(VENV)

@@ -1,7 +1,10 @@
 //! `ld-cli`: the layered-depth command line. Thin over the crates: argument parsing, progress
 //! bars, output folders and exit codes live here; the work lives in ld-core.
 
+mod batch;
 mod cell_cmd;
+mod compare_cmd;
+mod eval_cmd;
 mod export_cmd;
 mod outdir;
 mod perception;
@@ -40,6 +43,10 @@ enum Command {
     Cell(cell_cmd::CellArgs),
     /// Plan (if needed), schedule both arms, verify and write run.mcap, left.script, right.script.
     Run(run_cmd::RunArgs),
+    /// Measure a plan's order against its scene: progress curve, silhouette-first, locality, robot cost.
+    Eval(eval_cmd::EvalArgs),
+    /// Plan a scene in every order over the same strokes and compare them (table, plot, contact sheet).
+    Compare(compare_cmd::CompareArgs),
 }
 
 /// An error the user can fix: printed as one line, exit code 2.
@@ -84,6 +91,8 @@ fn main() -> ExitCode {
         Command::Inspect(args) => plan_cmd::run_inspect(&args),
         Command::Cell(args) => cell_cmd::run_cell(&args),
         Command::Run(args) => run_cmd::run_run(&args, interactive),
+        Command::Eval(args) => eval_cmd::run_eval(&args, interactive),
+        Command::Compare(args) => compare_cmd::run_compare(&args, interactive),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

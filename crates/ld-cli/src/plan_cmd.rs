@@ -13,7 +13,7 @@ use ld_core::metrics::{mae, ssim};
 use ld_core::plan_io::{write_plan_json, write_plan_mcap};
 use ld_core::plotter::PaperFit;
 use ld_core::svg::{SvgLayers, plan_to_svg};
-use ld_core::{ColorSpace, Order, Painting, PlanParams, Scene, Stage, plan_scene};
+use ld_core::{CellOrder, ColorSpace, Order, Painting, PlanParams, Scene, Stage, plan_scene};
 
 use crate::BadInput;
 use crate::outdir::Staging;
@@ -31,12 +31,16 @@ pub struct PlanCmd {
     /// Print one JSON summary on stdout.
     #[arg(long)]
     pub json: bool,
+    /// For a folder of photos / scenes: how many to plan at once (default: all cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
 }
 
 /// What to plan and how: shared by `plan` and `run`.
-#[derive(Debug, Args)]
+#[derive(Debug, Args, Clone)]
 pub struct PlanArgs {
-    /// A photo (runs the perception sidecar, keeping OUTDIR/scene.npz) or a scene.npz.
+    /// A photo (runs the perception sidecar, keeping OUTDIR/scene.npz) or a scene.npz; for
+    /// `plan`, also a folder of them (each planned into OUTDIR/<name>/, see `--jobs`).
     pub input: Option<PathBuf>,
     /// A scene.npz to plan (contract 1: from the perception sidecar or made by hand).
     #[arg(long, conflicts_with = "input")]
@@ -88,12 +92,20 @@ pub struct PlanArgs {
     /// Draw each depth frame colour by colour: far fewer pen changes, frames kept.
     #[arg(long)]
     pub group_colors: bool,
+    /// Order inside a grid cell of a frame: tour (near, continuing strokes) or raster (the
+    /// paper's row-by-row rule).
+    #[arg(long, default_value_t = CellOrder::default(), value_parser = parse_cell_order)]
+    pub cell_order: CellOrder,
     /// Skip order.gif (the slowest output to encode).
     #[arg(long)]
     pub no_gif: bool,
 }
 
 fn parse_order(s: &str) -> Result<Order, String> {
+    s.parse()
+}
+
+fn parse_cell_order(s: &str) -> Result<CellOrder, String> {
     s.parse()
 }
 
@@ -125,6 +137,7 @@ impl PlanArgs {
             grid: self.grid.unwrap_or(d.grid),
             interleave_layers: self.interleave_layers.unwrap_or(d.interleave_layers),
             group_colors: self.group_colors,
+            cell_order: self.cell_order,
             ..d
         }
     }
@@ -267,6 +280,9 @@ fn load_scene(
 pub fn run_plan(cmd: &PlanCmd, interactive: bool) -> anyhow::Result<()> {
     if cmd.plan.scene.is_none() && cmd.plan.input.is_none() {
         return Err(BadInput("give a photo, or a scene with --scene scene.npz".into()).into());
+    }
+    if let Some(dir) = cmd.plan.input.as_ref().filter(|p| p.is_dir()) {
+        return crate::batch::plan_folder(cmd, dir, interactive);
     }
     let staging = Staging::new(&cmd.out)?;
     let planned = plan_into(&cmd.plan, &staging, &cmd.out, interactive)?;
