@@ -92,6 +92,7 @@ py-test: venv-test build $(NATIVE)
 # Every benchmark the README quotes (medians; on a shared machine run them once, not in loops).
 bench: venv-test build $(NATIVE)
 	cargo bench --locked -p ld-core --bench plan_2000
+	cargo bench --locked -p ld-core --bench eval_2000
 	cargo bench --locked -p ld-kin --bench ik
 	cargo bench --locked -p ld-sched
 	LD_CLI=$(abspath $(CLI)) $(PY) py/scripts/bench_api.py

@@ -100,13 +100,13 @@ pub fn perceive(
     if let Some(m) = &args.models_dir {
         cmd.arg("--models-dir").arg(m);
     }
-    // A development checkout: make its `ldcore` importable without installing it.
-    if let Some(src) = project_roots()
+    // A development checkout: make its `ldcore` bindings and the sidecar (the separate
+    // distribution in py/perception) importable without installing them.
+    if let Some(root) = project_roots()
         .into_iter()
-        .map(|r| r.join("py/python"))
-        .find(|p| p.join("ldcore/__init__.py").is_file())
+        .find(|r| r.join("py/perception/src/ldcore/perception/__init__.py").is_file())
     {
-        let mut paths = vec![src];
+        let mut paths = vec![root.join("py/perception/src"), root.join("py/python")];
         if let Some(old) = std::env::var_os("PYTHONPATH") {
             paths.extend(std::env::split_paths(&old));
         }

@@ -68,7 +68,7 @@ mod tests {
     #[test]
     fn things_drawn_first_score_their_maximum() {
         let scene = square_scene(20, 20, 5, 5, 15, 15);
-        let stroke = |segment| crate::plan::Stroke {
+        let stroke = |segment| Stroke {
             segment,
             ..line(vec![[1.0, 1.0]], 2.0)
         };
