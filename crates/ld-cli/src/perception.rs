@@ -102,10 +102,10 @@ pub fn perceive(
     }
     // A development checkout: make its `ldcore` bindings and the sidecar (the separate
     // distribution in py/perception) importable without installing them.
-    if let Some(root) = project_roots()
-        .into_iter()
-        .find(|r| r.join("py/perception/src/ldcore/perception/__init__.py").is_file())
-    {
+    if let Some(root) = project_roots().into_iter().find(|r| {
+        r.join("py/perception/src/ldcore/perception/__init__.py")
+            .is_file()
+    }) {
         let mut paths = vec![root.join("py/perception/src"), root.join("py/python")];
         if let Some(old) = std::env::var_os("PYTHONPATH") {
             paths.extend(std::env::split_paths(&old));

@@ -57,7 +57,7 @@ pub struct PlanArgs {
 
 /// The planner's parameters as flags, each field named as its `PlanParams` field: they
 /// become a `PlanParams` through serde, those not given keeping `PlanParams::default()`.
-#[derive(Debug, Args, Serialize)]
+#[derive(Debug, Clone, Args, Serialize)]
 pub struct ParamArgs {
     /// Number of strokes N.
     #[arg(short = 'n', long = "strokes", default_value_t = PlanParams::default().n)]
