@@ -3,6 +3,31 @@
 //! ([`scheduler`], motions in [`moves`]), collision verification ([`verify`], exact capsule
 //! distances in [`capsules`]), the trace MCAP ([`trace`]), URScript programs ([`urscript`])
 //! and the run summary ([`summary`]). [`run`] strings them together.
+//!
+//! # Example
+//!
+//! A small synthetic plan drawn by both arms of the built-in cell: every stroke is drawn by
+//! one of them, and the verified run keeps the cell's arm margin.
+//!
+//! ```
+//! use ld_core::{PlanParams, plan_scene, synthetic};
+//! use ld_kin::Placement;
+//! use ld_sched::{RunParams, run};
+//!
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! let scene = synthetic::scene(48, 48);
+//! let params = PlanParams { n: 8, k: Some(2), ..PlanParams::default() };
+//! let plan = plan_scene(&scene, &params, &mut |_, _, _| {})?.plan;
+//! let placement = Placement::default_cell()?;
+//! let mut run_params = RunParams::for_placement(&placement);
+//! run_params.single_arm = false;
+//! let summary = run(&plan, &placement, &run_params)?.summary;
+//! assert_eq!(summary.strokes.left + summary.strokes.right, plan.strokes.len());
+//! assert!(summary.min_separation.distance_mm >= summary.arm_margin_mm);
+//! assert!(summary.makespan_s > 0.0);
+//! # Ok(())
+//! # }
+//! ```
 
 pub mod assignment;
 pub mod body;
@@ -13,6 +38,8 @@ pub mod moves;
 pub mod run;
 pub mod scheduler;
 pub mod summary;
+#[cfg(test)]
+mod testing;
 pub mod timeline;
 pub mod trace;
 pub mod urscript;

@@ -509,3 +509,116 @@ impl<'a> ArmPlanner<'a> {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scheduler::points_f64;
+    use crate::testing::{placement, plan};
+
+    fn close(a: &Joints, b: &Joints) -> bool {
+        (0..JOINTS).all(|j| (a[j] - b[j]).abs() < 1e-9)
+    }
+
+    /// Plans two strokes of different colours and the way home, as the scheduler does.
+    fn planned(side: Side) -> (ArmPlanner<'static>, Vec<PlannedMove>) {
+        let plan = plan();
+        let canvas = [
+            plan.meta.canvas.width_px as f64,
+            plan.meta.canvas.height_px as f64,
+        ];
+        let mut planner = ArmPlanner::new(placement(), side, canvas).unwrap();
+        let mut moves = Vec::new();
+        let mut colours = Vec::new();
+        let assignments = crate::assignment::assign(plan, placement(), 0.0).unwrap();
+        // the first strokes of two colours on this arm's half
+        for (s, a) in plan.strokes.iter().zip(&assignments) {
+            if a.side != side || colours.contains(&s.color) {
+                continue;
+            }
+            colours.push(s.color);
+            planner.pen_change(s.color, &mut moves).unwrap();
+            assert_eq!(planner.holding, Some(s.color));
+            planner
+                .stroke(s.index, &points_f64(&s.points), true, &mut moves)
+                .unwrap();
+            if colours.len() == 2 {
+                break;
+            }
+        }
+        assert_eq!(colours.len(), 2, "{side} arm: two colours on its half");
+        planner.finish_run(&mut moves).unwrap();
+        assert_eq!(planner.holding, None);
+        (planner, moves)
+    }
+
+    #[test]
+    fn moves_start_where_the_last_ended_and_the_run_ends_parked() {
+        for side in Side::BOTH {
+            let park = park_state(placement(), side).unwrap();
+            let (planner, moves) = planned(side);
+            let mut q = park;
+            for (i, m) in moves.iter().enumerate() {
+                assert!(
+                    close(&m.timed.q_at(0.0), &q),
+                    "{side} move {i} ({:?}) starts at {:?}, the arm was at {q:?}",
+                    m.activity,
+                    m.timed.q_at(0.0)
+                );
+                q = m.timed.q_at(m.timed.duration_s());
+                assert!(m.timed.duration_s() > 0.0);
+            }
+            assert!(
+                close(&q, &planner.q),
+                "the planner's state is the last move's end"
+            );
+            assert!(close(&q, &park), "{side} arm ends parked");
+        }
+    }
+
+    #[test]
+    fn a_move_s_zones_cover_its_duration_window_after_window() {
+        let (_, moves) = planned(Side::Left);
+        for m in &moves {
+            let d = m.timed.duration_s();
+            let z = &m.zones;
+            assert!(!z.is_empty());
+            assert_eq!(z[0].t0_s, 0.0, "{:?}", m.activity);
+            assert!((z[z.len() - 1].t1_s - d).abs() < 1e-9, "{:?}", m.activity);
+            for w in z.windows(2) {
+                assert_eq!(w[0].t1_s, w[1].t0_s, "{:?}", m.activity);
+            }
+        }
+    }
+
+    #[test]
+    fn a_pen_change_puts_the_old_pen_back_and_picks_the_new_one() {
+        let (_, moves) = planned(Side::Right);
+        let rack: Vec<(usize, RackStep)> = moves
+            .iter()
+            .filter_map(|m| match m.activity {
+                Activity::Rack { color, step } => Some((color, step)),
+                _ => None,
+            })
+            .collect();
+        let steps: Vec<RackStep> = rack.iter().map(|r| r.1).collect();
+        use RackStep::{Lift, Pick, Place, ToSlot};
+        // pick a; put a back, pick b; put b back
+        assert_eq!(
+            steps,
+            [
+                ToSlot, Pick, Lift, ToSlot, Place, Lift, ToSlot, Pick, Lift, ToSlot, Place, Lift
+            ]
+        );
+        let (a, b) = (rack[0].0, rack[6].0);
+        assert_ne!(a, b);
+        assert!(rack[..6].iter().all(|r| r.0 == a));
+        assert!(rack[6..].iter().all(|r| r.0 == b));
+        // then home, unless the last lift already ended there (slot 0 is above the park)
+        let last = moves.last().map(|m| &m.activity);
+        assert!(matches!(
+            last,
+            Some(Activity::Home | Activity::Rack { step: Lift, .. })
+        ));
+    }
+}

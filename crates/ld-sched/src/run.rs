@@ -432,3 +432,106 @@ fn single_arm(plan: &Plan, placement: &Placement, sched: &Schedule) -> SingleArm
         side: None,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::collections::BTreeSet;
+
+    use super::*;
+    use crate::testing::{placement, plan};
+
+    #[test]
+    fn serialising_makes_the_flagged_strokes_shared_with_more_clearance() {
+        let p = placement();
+        let params = RunParams::for_placement(p);
+        let n = plan().strokes.len();
+        let mut overrides = Overrides {
+            shared: vec![false; n],
+            extra_mm: vec![0.0; n],
+            only: None,
+        };
+        let mut report = verify(
+            &crate::timeline::Timeline {
+                arms: ld_kin::PerArm::from_fn(|side| {
+                    crate::timeline::ArmTimeline::new(side, [0.0; ld_kin::JOINTS])
+                }),
+            },
+            p,
+            &params.verify,
+        )
+        .unwrap();
+        // a stroke index past the plan is left alone
+        report.offending_strokes = BTreeSet::from([1, 3, n + 5]);
+        serialise(&mut overrides, &report, &params);
+        serialise(&mut overrides, &report, &params);
+        let step = 0.5 * params.verify.arm_margin_mm.max(params.sched.clearance_mm);
+        assert!(step > 0.0);
+        for i in 0..n {
+            let flagged = i == 1 || i == 3;
+            assert_eq!(overrides.shared[i], flagged, "stroke {i}");
+            let extra = if flagged { 2.0 * step } else { 0.0 };
+            assert_eq!(overrides.extra_mm[i], extra, "stroke {i}");
+        }
+    }
+
+    #[test]
+    fn rounds_serialise_what_verification_flagged_until_the_run_is_safe() {
+        // a scheduler that ignores the arms' sizes (no clearance) against the real margin
+        let p = placement();
+        let mut params = RunParams::for_placement(p);
+        params.sched.clearance_mm = 0.0;
+        params.max_rounds = 8;
+        let first = schedule(plan(), p, &params.sched, &Overrides::default()).unwrap();
+        let flagged = verify(&first.timeline, p, &params.verify)
+            .unwrap()
+            .offending_strokes;
+        assert!(!flagged.is_empty(), "no clearance: the arms come too close");
+        let v = rounds(plan(), p, &params, None).unwrap();
+        assert!(v.rounds > 1);
+        assert_eq!(v.report.worst, None);
+        // every stroke flagged in the first round is drawn shared in the end, and the count
+        // of serialised strokes is the count of shared ones (no centre band here)
+        let shared: BTreeSet<usize> = (0..plan().strokes.len())
+            .filter(|&i| v.schedule.assignments[i].shared)
+            .collect();
+        assert!(flagged.is_subset(&shared), "{flagged:?} ⊄ {shared:?}");
+        assert_eq!(v.serialised, shared.len());
+    }
+
+    #[test]
+    fn run_refuses_parameters_out_of_range() {
+        let p = placement();
+        let mut params = RunParams::for_placement(p);
+        params.max_rounds = 0;
+        let e = run(plan(), p, &params).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                SchedError::Param {
+                    name: "max_rounds",
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        let o = RunOverrides {
+            sample_interval_s: Some(0.0),
+            ..RunOverrides::default()
+        };
+        let e = o.apply(RunParams::for_placement(p)).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                SchedError::Param {
+                    name: "sample_interval_s",
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        for a in Arms::ALL {
+            assert_eq!(a.to_string().parse::<Arms>(), Ok(a));
+        }
+        assert!("both arms".parse::<Arms>().is_err());
+    }
+}

@@ -735,3 +735,210 @@ pub fn single_arm_makespan(plan: &Plan, placement: &Placement, side: Side) -> Op
     total += moves.iter().map(|m| m.timed.duration_s()).sum::<f64>();
     Some(total)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testing::{placement, plan};
+
+    fn scheduled(overrides: &Overrides) -> Schedule {
+        let p = placement();
+        schedule(plan(), p, &SchedParams::for_placement(p), overrides).unwrap()
+    }
+
+    fn default_schedule() -> &'static Schedule {
+        static S: std::sync::OnceLock<Schedule> = std::sync::OnceLock::new();
+        S.get_or_init(|| scheduled(&Overrides::default()))
+    }
+
+    fn close(a: &Joints, b: &Joints) -> bool {
+        (0..ld_kin::JOINTS).all(|j| (a[j] - b[j]).abs() < 1e-9)
+    }
+
+    #[test]
+    fn segments_are_back_to_back_and_joint_states_continuous() {
+        let sched = default_schedule();
+        for side in Side::BOTH {
+            let arm = sched.timeline.arm(side);
+            assert!(!arm.segments.is_empty(), "{side} arm does nothing");
+            let (mut t, mut q) = (0.0, arm.q0);
+            for (i, seg) in arm.segments.iter().enumerate() {
+                assert!(
+                    (seg.t0_s - t).abs() < 1e-9,
+                    "{side} segment {i} starts at {} s, the previous ended at {t} s",
+                    seg.t0_s
+                );
+                assert!(seg.duration_s >= 0.0);
+                assert!(
+                    close(&seg.q_start, &q),
+                    "{side} segment {i} ({:?}) starts at {:?}, the arm was at {q:?}",
+                    seg.activity,
+                    seg.q_start
+                );
+                if let Some(path) = &seg.path {
+                    assert!(close(&path.q_at(0.0), &seg.q_start));
+                    assert!((path.duration_s() - seg.duration_s).abs() < 1e-9);
+                }
+                t = seg.t1_s();
+                q = seg.q_at(t);
+            }
+            // both arms start and end parked
+            let park = crate::moves::park_state(placement(), side).unwrap();
+            assert!(close(&arm.q0, &park) && close(&arm.q_end(), &park));
+        }
+    }
+
+    #[test]
+    fn every_stroke_is_drawn_once_by_its_arm_in_plan_order() {
+        let sched = default_schedule();
+        let n = plan().strokes.len();
+        let mut drawn: Vec<Option<Side>> = vec![None; n];
+        for side in Side::BOTH {
+            let mut last: Option<usize> = None;
+            for seg in &sched.timeline.arm(side).segments {
+                let Activity::Stroke { stroke } = seg.activity else {
+                    continue;
+                };
+                assert_eq!(drawn[stroke], None, "stroke {stroke} drawn twice");
+                drawn[stroke] = Some(side);
+                assert_eq!(sched.assignments[stroke].side, side);
+                assert!(
+                    last.is_none_or(|l| l < stroke),
+                    "{side}: {last:?} before {stroke}"
+                );
+                last = Some(stroke);
+                let st = sched.stroke_times_s[stroke];
+                assert_eq!((st.start_s, st.end_s), (seg.t0_s, seg.t1_s()));
+            }
+        }
+        assert!(drawn.iter().all(Option::is_some), "{drawn:?}");
+        // both arms draw on this plan (each its half)
+        assert!(drawn.contains(&Some(Side::Left)) && drawn.contains(&Some(Side::Right)));
+    }
+
+    /// Every pair of windows of the two arms that overlap in time: their zones and times.
+    fn overlapping_windows(
+        sched: &Schedule,
+        mut each: impl FnMut(&Segment, &Zone, &Segment, &Zone),
+    ) {
+        let tl = &sched.timeline;
+        for a in &tl.arms.left.segments {
+            for b in &tl.arms.right.segments {
+                if a.t0_s >= b.t1_s() - 1e-9 || b.t0_s >= a.t1_s() - 1e-9 {
+                    continue;
+                }
+                for za in &a.zones {
+                    for zb in &b.zones {
+                        let (a0, a1) = (a.t0_s + za.t0_s, a.t0_s + za.t1_s);
+                        let (b0, b1) = (b.t0_s + zb.t0_s, b.t0_s + zb.t1_s);
+                        if a0 < b1 - 1e-9 && b0 < a1 - 1e-9 {
+                            each(a, za, b, zb);
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn windows_of_the_two_arms_that_overlap_in_time_keep_the_clearance() {
+        let sched = default_schedule();
+        let need_m = 1e-3 * SchedParams::for_placement(placement()).clearance_mm;
+        let mut pairs = 0;
+        overlapping_windows(sched, |a, za, b, zb| {
+            pairs += 1;
+            assert!(
+                za.clear_of(zb, need_m),
+                "{:.0} mm apart: left {:?} at {:.2} s, right {:?} at {:.2} s",
+                1e3 * za.gap(zb),
+                a.activity,
+                a.t0_s,
+                b.activity,
+                b.t0_s
+            );
+        });
+        // the arms do work at the same time
+        assert!(pairs > 0);
+    }
+
+    #[test]
+    fn shared_strokes_are_drawn_while_the_other_arm_stands_still() {
+        let n = plan().strokes.len();
+        let overrides = Overrides {
+            shared: (0..n).map(|i| i % 2 == 0).collect(),
+            ..Overrides::default()
+        };
+        let sched = scheduled(&overrides);
+        let tl = &sched.timeline;
+        let mut shared_drawn = 0;
+        for side in Side::BOTH {
+            for seg in &tl.arm(side).segments {
+                let Activity::Stroke { stroke } = seg.activity else {
+                    continue;
+                };
+                assert_eq!(seg.shared, stroke % 2 == 0, "stroke {stroke}");
+                assert_eq!(sched.assignments[stroke].shared, seg.shared);
+                if !seg.shared {
+                    continue;
+                }
+                shared_drawn += 1;
+                for o in &tl.arm(side.other()).segments {
+                    let overlap = o.t0_s < seg.t1_s() - 1e-9 && seg.t0_s < o.t1_s() - 1e-9;
+                    assert!(
+                        !(overlap && o.moving()),
+                        "{} arm {:?} at {:.2}..{:.2} s during shared stroke {stroke} at {:.2}..{:.2} s",
+                        side.other(),
+                        o.activity,
+                        o.t0_s,
+                        o.t1_s(),
+                        seg.t0_s,
+                        seg.t1_s()
+                    );
+                }
+            }
+        }
+        assert_eq!(shared_drawn, n.div_ceil(2));
+    }
+
+    #[test]
+    fn one_arm_alone_draws_everything_and_the_other_stays_parked() {
+        let overrides = Overrides {
+            only: Some(Side::Left),
+            ..Overrides::default()
+        };
+        let sched = scheduled(&overrides);
+        assert!(sched.assignments.iter().all(|a| a.side == Side::Left));
+        let right = sched.timeline.arm(Side::Right);
+        assert!(right.segments.iter().all(|s| !s.moving()));
+        let strokes = sched.timeline.arm(Side::Left).segments.iter();
+        let drawn = strokes.filter(|s| matches!(s.activity, Activity::Stroke { .. }));
+        assert_eq!(drawn.count(), plan().strokes.len());
+    }
+
+    #[test]
+    fn an_empty_plan_and_parameters_out_of_range_are_refused() {
+        let p = placement();
+        let mut empty = plan().clone();
+        empty.strokes.clear();
+        let params = SchedParams::for_placement(p);
+        let e = schedule(&empty, p, &params, &Overrides::default()).unwrap_err();
+        assert!(matches!(e, SchedError::Plan { .. }), "{e}");
+        for bad in [-1.0, f64::NAN, f64::INFINITY] {
+            let params = SchedParams {
+                clearance_mm: bad,
+                ..SchedParams::for_placement(p)
+            };
+            let e = schedule(plan(), p, &params, &Overrides::default()).unwrap_err();
+            assert!(
+                matches!(
+                    e,
+                    SchedError::Param {
+                        name: "clearance_mm",
+                        ..
+                    }
+                ),
+                "{e}"
+            );
+        }
+    }
+}

@@ -253,3 +253,69 @@ impl Timeline {
         SampleTimes::new(self.makespan_s(), dt_s)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn wait(t0_s: f64, duration_s: f64, q0: f64) -> Segment {
+        Segment {
+            t0_s,
+            duration_s,
+            activity: Activity::Wait,
+            path: None,
+            q_start: [q0; ld_kin::JOINTS],
+            shared: false,
+            zones: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn the_sampler_visits_each_tick_once_in_order_and_ends_at_the_makespan() {
+        // left: three segments ending at 1.0625 s; right: one ending at 0.5 s (exact in f64)
+        let mut left = ArmTimeline::new(Side::Left, [0.0; ld_kin::JOINTS]);
+        left.segments = vec![
+            wait(0.0, 0.25, 1.0),
+            wait(0.25, 0.0, 2.0),
+            wait(0.25, 0.8125, 3.0),
+        ];
+        let mut right = ArmTimeline::new(Side::Right, [0.0; ld_kin::JOINTS]);
+        right.segments = vec![wait(0.0, 0.5, 4.0)];
+        let tl = Timeline {
+            arms: PerArm::new(left, right),
+        };
+        assert_eq!(tl.makespan_s(), 1.0625);
+        let times = tl.sample_times(0.125);
+        let ts: Vec<f64> = times.iter().collect();
+        assert_eq!(ts.len(), times.count);
+        assert_eq!(ts.len(), 10, "0, 0.125, …, 1.0 and 1.0625");
+        for (k, &t) in ts.iter().enumerate().take(9) {
+            assert_eq!(t, 0.125 * k as f64);
+        }
+        assert_eq!(ts.last().copied(), Some(1.0625));
+        assert!(ts.windows(2).all(|w| w[0] < w[1]), "strictly increasing");
+        // a range past the end is cut at the last sample
+        assert_eq!(times.range(8..20).count(), 2);
+        // the cursor at each tick agrees with the lookup, never goes back, and the last
+        // segment stays active after the end
+        for side in Side::BOTH {
+            let arm = tl.arm(side);
+            let mut cursor = arm.cursor();
+            let mut last = 0;
+            for &t in &ts {
+                let i = cursor.advance(t).unwrap();
+                assert_eq!(Some(i), arm.segment_at(t), "{side} at {t} s");
+                assert!(i >= last);
+                last = i;
+                assert_eq!(arm.cursor_at(t).q(t), arm.q_at(t));
+            }
+            assert_eq!(last, arm.segments.len() - 1);
+        }
+        // at 0.25 s the left arm is in the segment that starts there (the empty one skipped)
+        assert_eq!(tl.arm(Side::Left).q_at(0.25)[0], 3.0);
+        // an empty timeline stands at its start
+        let empty = ArmTimeline::new(Side::Left, [7.0; ld_kin::JOINTS]);
+        assert_eq!(empty.cursor().advance(1.0), None);
+        assert_eq!(empty.cursor().q(1.0)[0], 7.0);
+    }
+}

@@ -776,3 +776,74 @@ fn static_scene(plan: &Plan, placement: &Placement, stamp: Timestamp) -> SceneUp
         entities,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::collections::BTreeMap;
+
+    use super::*;
+    use crate::testing::{placement, plan};
+    use crate::{RunParams, run};
+
+    #[test]
+    fn run_mcap_has_the_documented_topics_and_one_joint_state_per_tick() {
+        let (plan, p) = (plan(), placement());
+        let mut params = RunParams::for_placement(p);
+        params.single_arm = false;
+        let run = run(plan, p, &params).unwrap();
+        let trace = TraceParams {
+            rate_hz: 10.0,
+            ..TraceParams::default()
+        };
+        let bytes = run_mcap_bytes(plan, p, &run, &trace).unwrap();
+        let mut times: BTreeMap<String, Vec<u64>> = BTreeMap::new();
+        for m in mcap::MessageStream::new(&bytes).unwrap() {
+            let m = m.unwrap();
+            assert_eq!(m.log_time, m.publish_time);
+            times
+                .entry(m.channel.topic.clone())
+                .or_default()
+                .push(m.log_time);
+        }
+        let topics: Vec<&str> = times.keys().map(String::as_str).collect();
+        assert_eq!(
+            topics,
+            [
+                "/canvas/image",
+                "/left/joint_states",
+                META_TOPIC,
+                STROKE_TOPIC,
+                "/right/joint_states",
+                "/scene",
+                "/tf",
+            ]
+        );
+        let ticks = run.schedule.timeline.sample_times(0.1);
+        let expected: Vec<u64> = ticks.iter().map(ns).collect();
+        for topic in ["/left/joint_states", "/right/joint_states", "/tf"] {
+            assert_eq!(
+                times[topic], expected,
+                "{topic}: one message per tick, in order"
+            );
+        }
+        assert_eq!(
+            expected.last().copied(),
+            Some(ns(run.schedule.timeline.makespan_s()))
+        );
+        assert_eq!(times[STROKE_TOPIC].len(), plan.strokes.len());
+        assert_eq!(times[META_TOPIC], [0]);
+        // the static scene, then each stroke when it is finished
+        assert_eq!(times["/scene"].len(), 1 + plan.strokes.len());
+    }
+
+    #[test]
+    fn the_rate_is_lowered_for_long_runs_unless_given() {
+        let t = TraceParams::default();
+        assert_eq!(t.effective_rate_hz(10.0), 20.0);
+        assert_eq!(t.effective_rate_hz(1e4), t.max_ticks as f64 / 1e4);
+        let given = TraceParams::at_rate(Some(50.0)).unwrap();
+        assert_eq!(given.effective_rate_hz(1e6), 50.0);
+        assert!(TraceParams::at_rate(Some(0.0)).is_err());
+        assert!(TraceParams::at_rate(Some(f64::NAN)).is_err());
+    }
+}

@@ -523,3 +523,81 @@ fn verify_range(
 pub fn canvas_point_world(placement: &Placement, p_mm: [f64; 2]) -> Point3<f64> {
     placement.world_from_canvas_mm(p_mm, 0.0)
 }
+
+#[cfg(test)]
+mod tests {
+    use ld_kin::Joints;
+
+    use super::*;
+    use crate::moves::park_state;
+    use crate::testing::placement;
+    use crate::timeline::Segment;
+
+    fn wait(t0_s: f64, duration_s: f64, q: Joints) -> Segment {
+        Segment {
+            t0_s,
+            duration_s,
+            activity: Activity::Wait,
+            path: None,
+            q_start: q,
+            shared: false,
+            zones: Vec::new(),
+        }
+    }
+
+    /// Each arm parked for 1 s, then standing with its pen 30 mm above canvas point
+    /// `meet_mm` (or parked still, for `None`) for 1 s.
+    fn timeline(meet_mm: Option<[f64; 2]>) -> Timeline {
+        let p = placement();
+        let arms = PerArm::from_fn(|side| {
+            let park = park_state(p, side).unwrap();
+            let then = meet_mm.map_or(park, |mm| {
+                let pose = p.world_from_tip_on_canvas(side, mm, 30.0);
+                p.ik_tip(side, &pose, &p.arm(side).home).unwrap()
+            });
+            ArmTimeline {
+                side,
+                segments: vec![wait(0.0, 1.0, park), wait(1.0, 1.0, then)],
+                q0: park,
+            }
+        });
+        Timeline { arms }
+    }
+
+    #[test]
+    fn two_arms_at_the_same_place_are_a_violation_from_when_they_meet() {
+        let p = placement();
+        let params = VerifyParams::for_placement(p);
+        let c = p.cell();
+        let mid = [0.5 * c.canvas.width_mm, 0.5 * c.canvas.height_mm];
+        let report = verify(&timeline(Some(mid)), p, &params).unwrap();
+        let worst = report.worst.clone().unwrap();
+        assert_eq!(worst.check, Check::ArmArm);
+        assert!(worst.closest.distance_mm < params.arm_margin_mm);
+        assert!(report.arm_arm.distance_mm < 0.0, "{:?}", report.arm_arm);
+        assert!(report.arm_arm.time_s >= 1.0, "{:?}", report.arm_arm);
+        // the samples from 1 s on (101 of 201 at 10 ms), none before
+        assert_eq!(report.samples, 201);
+        assert_eq!(report.violations, 101);
+        let e = report.check(1).unwrap_err();
+        assert!(e.to_string().contains("arm-arm"), "{e}");
+    }
+
+    #[test]
+    fn two_parked_arms_are_safe() {
+        let p = placement();
+        let params = VerifyParams::for_placement(p);
+        let report = verify(&timeline(None), p, &params).unwrap();
+        assert_eq!(report.worst, None);
+        assert_eq!(report.violations, 0);
+        assert!(report.arm_arm.distance_mm >= params.arm_margin_mm);
+        assert!(report.check(1).is_ok());
+        // and a margin past the arms' distance is a violation
+        let strict = VerifyParams {
+            arm_margin_mm: report.arm_arm.distance_mm + 1.0,
+            ..params
+        };
+        let r = verify(&timeline(None), p, &strict).unwrap();
+        assert_eq!(r.worst.map(|w| w.check), Some(Check::ArmArm));
+    }
+}

@@ -1,0 +1,33 @@
+//! Fixtures shared by the unit tests: a small synthetic plan and the built-in cell, each made
+//! once per test binary.
+
+use std::sync::OnceLock;
+
+use ld_core::{Plan, PlanParams};
+use ld_kin::Placement;
+
+/// A 16-stroke, 3-colour plan of ld-core's synthetic 64 × 64 scene.
+pub(crate) fn plan() -> &'static Plan {
+    static PLAN: OnceLock<Plan> = OnceLock::new();
+    PLAN.get_or_init(|| {
+        let scene = ld_core::synthetic::scene(64, 64);
+        let params = PlanParams {
+            n: 16,
+            k: Some(3),
+            ..PlanParams::default()
+        };
+        match ld_core::plan_scene(&scene, &params, &mut |_, _, _| {}) {
+            Ok(out) => out.plan,
+            Err(e) => panic!("synthetic plan: {e}"),
+        }
+    })
+}
+
+/// The built-in cell.
+pub(crate) fn placement() -> &'static Placement {
+    static P: OnceLock<Placement> = OnceLock::new();
+    P.get_or_init(|| match Placement::default_cell() {
+        Ok(p) => p,
+        Err(e) => panic!("built-in cell: {e}"),
+    })
+}
