@@ -1,4 +1,4 @@
-//! The drawing order inside one grid cell of a depth frame (issue 15).
+//! The drawing order inside one grid cell of a depth frame.
 //!
 //! Algorithm 1 sorts a frame's seeds by grid cell and, inside a cell, by pixel (row, column):
 //! the paper's rule ([`CellOrder::Raster`]), which a watcher sees as rows being swept. The

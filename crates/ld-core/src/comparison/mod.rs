@@ -1,4 +1,4 @@
-//! Every order on the same strokes (issue 15): the scene planned once per order — strokes
+//! Every order on the same strokes: the scene planned once per order — strokes
 //! are always grown in the layered raster order, so every variant draws the same strokes
 //! (checked: [`same_strokes`]) — each plan evaluated ([`crate::evaluation`]), and the
 //! results as a table ([`table`]), a plot of the progress curves ([`curves_plot`]) and a

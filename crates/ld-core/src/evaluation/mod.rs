@@ -1,4 +1,4 @@
-//! Order quality, measured (issue 15): a plan replayed against its scene in one pass, with
+//! Order quality, measured: a plan replayed against its scene in one pass, with
 //! the partial canvases scored at checkpoints.
 //!
 //! One module per metric family, each with its precise definition in its doc:
