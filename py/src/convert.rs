@@ -140,7 +140,13 @@ where
             )));
         }
     }
-    let whole = match pythonize::depythonize::<T>(kwargs.as_any()) {
+    // A keyword not given takes `T::default()`'s value (not serde's field default, which is
+    // what a recorded file that lacks the field means).
+    let merged = pythonize::pythonize(kwargs.py(), &defaults)
+        .map_err(|e| PyValueError::new_err(format!("internal: default parameters ({e})")))?
+        .cast_into::<PyDict>()?;
+    merged.update(kwargs.as_mapping())?;
+    let whole = match pythonize::depythonize::<T>(merged.as_any()) {
         Ok(params) => return Ok(params),
         Err(e) => e,
     };

@@ -369,12 +369,15 @@ mod tests {
         let p: PlanParams =
             serde_json::from_str(r#"{"n": 50, "order": "coarse-to-fine", "color_space": "lab"}"#)
                 .unwrap();
+        // A field not given takes its default, but a missing cell order is the raster that
+        // plans written before the field existed were drawn in.
         assert_eq!(
             p,
             with(|p| {
                 p.n = 50;
                 p.order = Order::CoarseToFine;
                 p.color_space = ColorSpace::Lab;
+                p.cell_order = CellOrder::Raster;
             })
         );
         let unknown = serde_json::from_str::<PlanParams>(r#"{"colour": 3}"#).unwrap_err();
