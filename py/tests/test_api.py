@@ -88,7 +88,7 @@ def with_(arrays: dict[str, object], **changes: object) -> dict[str, object]:
 
 def scene_keys() -> tuple[str, ...]:
     """The keys of contract 1, as the native module lists them."""
-    return tuple(_ldcore.SCENE_KEYS)
+    return tuple(key for key, _dtype, _shape in _ldcore.SCENE_KEYS)
 
 
 def test_scene_from_arrays_keeps_every_array_and_the_meta(arrays, scene):
@@ -368,7 +368,10 @@ def test_same_seed_same_plan_and_orders_permute_the_same_strokes(scene, plan600)
     np.testing.assert_array_equal(again.painting, plan600.painting)
 
     def stroke_set(p: ldcore.Plan) -> list[bytes]:
-        return sorted(s.tobytes() for s in p.stroke_points)
+        # direction-free: the tour cell order may draw a stroke end to start
+        return sorted(
+            min(s.tobytes(), np.ascontiguousarray(s[::-1]).tobytes()) for s in p.stroke_points
+        )
 
     layered = stroke_set(plan600)
     assert ldcore.ORDERS == ["layered", "interleaved", "random", "scanline", "coarse-to-fine"]

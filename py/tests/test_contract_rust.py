@@ -25,7 +25,7 @@ def test_the_sidecar_writes_exactly_the_keys_the_native_module_lists(tmp_path: P
     scene = PerceivedScene(
         **{k: v for k, v in a.items() if k not in ("version", "meta_json")}, meta={"x": 1}
     )
-    keys = tuple(_ldcore.SCENE_KEYS)
+    keys = tuple(key for key, _dtype, _shape in _ldcore.SCENE_KEYS)
     assert tuple(scene.arrays()) == keys, "in the contract's order"
     save_scene(tmp_path / "scene.npz", scene)
     with np.load(tmp_path / "scene.npz") as z:

@@ -47,7 +47,7 @@ def _arrays(h: int = 6, w: int = 8) -> dict:
 def test_written_scene_has_the_native_key_list_and_reads_back_in_rust(tmp_path):
     out = write_scene(tmp_path / "scene.npz", **_arrays())
     with np.load(out, allow_pickle=False) as npz:
-        assert sorted(npz.files) == sorted(_ldcore.SCENE_KEYS)
+        assert sorted(npz.files) == sorted(key for key, _dtype, _shape in _ldcore.SCENE_KEYS)
         assert int(npz["version"]) == _ldcore.SCENE_VERSION == scene_mod.SCENE_VERSION
         meta = json.loads(npz["meta_json"].tobytes().decode("utf-8"))
     assert meta == {"backend": "test", "sigma": 1.5}
