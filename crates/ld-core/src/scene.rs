@@ -306,6 +306,15 @@ impl Scene {
         self.width_px * self.height_px
     }
 
+    /// The segment ids of the things (object instances).
+    pub fn thing_ids(&self) -> HashSet<i32> {
+        self.segments
+            .iter()
+            .filter(|s| s.is_thing)
+            .map(|s| s.id)
+            .collect()
+    }
+
     /// Checks every rule of contract 1 that the types do not already guarantee.
     pub fn validate(&self) -> Result<()> {
         let (w, h) = (self.width_px, self.height_px);

@@ -194,12 +194,7 @@ pub fn evaluate_keeping(
     let mut counts: Vec<usize> = fractions.iter().map(|&f| strokes_at(f, n)).collect();
     counts.dedup();
 
-    let things: std::collections::HashSet<i32> = scene
-        .segments
-        .iter()
-        .filter(|s| s.is_thing)
-        .map(|s| s.id)
-        .collect();
+    let things = scene.thing_ids();
     let thing_mask: Vec<bool> = scene
         .panoptic
         .iter()

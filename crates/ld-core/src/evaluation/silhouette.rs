@@ -24,12 +24,7 @@ use crate::scene::Scene;
 pub fn boundary_band(scene: &Scene, band_px: f32) -> Vec<bool> {
     let (w, h) = (scene.width_px, scene.height_px);
     let ids = &scene.panoptic;
-    let things: std::collections::HashSet<i32> = scene
-        .segments
-        .iter()
-        .filter(|s| s.is_thing)
-        .map(|s| s.id)
-        .collect();
+    let things = scene.thing_ids();
     let r = band_px.max(0.0);
     let reach = r.ceil() as i64;
     let offsets: Vec<(i64, i64)> = (-reach..=reach)

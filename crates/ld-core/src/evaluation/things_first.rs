@@ -11,8 +11,6 @@
 //! drawn no earlier than anything else; the maximum, `N / thing strokes` (capped by
 //! 1/f), is reached when the early strokes are all things'.
 
-use std::collections::HashSet;
-
 use serde::Serialize;
 
 use crate::plan::Stroke;
@@ -37,12 +35,7 @@ pub struct ThingsFirst {
 
 /// The things-first share of `strokes` (in drawing order) with `early` of them early.
 pub fn things_first(strokes: &[Stroke], scene: &Scene, fraction: f64, early: usize) -> ThingsFirst {
-    let things: HashSet<i32> = scene
-        .segments
-        .iter()
-        .filter(|s| s.is_thing)
-        .map(|s| s.id)
-        .collect();
+    let things = scene.thing_ids();
     let is_thing = |s: &&Stroke| things.contains(&s.segment);
     let early = early.min(strokes.len());
     let early_thing_strokes = strokes[..early].iter().filter(is_thing).count();
