@@ -8,6 +8,7 @@
 
 mod convert;
 mod errors;
+mod evaluation;
 mod kin;
 mod params;
 mod plan_class;
@@ -126,6 +127,7 @@ fn _ldcore(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(mae, m)?)?;
     m.add_function(wrap_pyfunction!(ssim, m)?)?;
     kin::register(m)?;
+    evaluation::register(m)?;
     sched::register(m)?;
     Ok(())
 }

@@ -11,6 +11,7 @@ NumPy in, NumPy out::
     plan.snapshots                                     # {50: ..., 250: ..., ..., N: ...}
     plan.to_mcap("plan.mcap"); plan.to_json("plan.json"); plan.to_svg("plan.svg")
     ldcore.mae(plan.painting, scene.image), ldcore.ssim(plan.painting, scene.image)
+    ldcore.eval(plan, scene)["silhouette_first"]["share"]  # order quality (docs/eval.md)
 
     T = ldcore.ur5e.fk(q)                              # (4, 4) root_from_tool0, m
     Q = ldcore.ur5e.ik(T)                              # (M, 6): every IK branch
@@ -66,6 +67,7 @@ if TYPE_CHECKING:
     from ._ldcore import Schedule as Schedule
     from ._ldcore import default_params as default_params
     from ._ldcore import default_schedule_params as default_schedule_params
+    from ._ldcore import eval as eval
     from ._ldcore import mae as mae
     from ._ldcore import plan as plan
     from ._ldcore import schedule as schedule
@@ -95,6 +97,7 @@ _NATIVE = (
     "Schedule",
     "default_params",
     "default_schedule_params",
+    "eval",
     "mae",
     "plan",
     "schedule",

@@ -26,6 +26,7 @@ __all__ = [
     "__version__",
     "default_params",
     "default_schedule_params",
+    "eval",
     "mae",
     "plan",
     "schedule",
@@ -312,3 +313,17 @@ def schedule(
     arms: str | None = None,
 ) -> Schedule: ...
 def default_schedule_params(cell: Cell | None = None) -> dict[str, float | int | bool | str]: ...
+
+# Order quality (py/src/evaluation.rs): the dict `ld-cli eval --json` prints; docs/eval.md
+# lists every key.
+
+def eval(
+    plan: Plan,
+    scene: Scene,
+    band_px: float | None = None,
+    early_fraction: float | None = None,
+    row_band_px: float | None = None,
+    cell: Cell | None = None,
+    lpips: bool = False,
+    lpips_weights: _Path | None = None,
+) -> dict[str, Any]: ...
