@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use ld_core::atomic::write_bytes;
 use ld_core::plan_io::{read_plan, write_plan_json, write_plan_mcap};
-use ld_core::plotter::{PaperFit, parse_size};
+use ld_core::plotter::{PaperFit, check_paper_mm, parse_size};
 use ld_core::render::{render_in_order, snapshot_counts};
 use ld_core::svg::{SvgLayers, plan_to_svg};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayMethods};
@@ -166,13 +166,7 @@ impl Plan {
                 Ok(text) => Some(parse_size(&text).map_err(core_err)?),
                 Err(_) => {
                     let (w, h): (f64, f64) = s.extract()?;
-                    if !(w.is_finite() && h.is_finite() && w > 0.0 && h > 0.0) {
-                        return Err(invalid_param(
-                            "size",
-                            format!("({w}, {h}) mm is not a paper size"),
-                        ));
-                    }
-                    Some((w, h))
+                    Some(check_paper_mm(w, h).map_err(core_err)?)
                 }
             },
         };

@@ -588,6 +588,7 @@ def test_svg_export(plan600, tmp_path):
         ({"size": "huge"}, "size"),
         ({"size": (0, 100)}, "size"),
         ({"size": (float("nan"), 100)}, "size"),
+        ({"size": (20_000, 100)}, "size"),  # more than ld-core's 10 m, as "20000x100mm"
         ({"size": "100x100mm", "margin_mm": 50}, "margin_mm"),
         ({"margin_mm": -1}, "margin_mm"),
     ],

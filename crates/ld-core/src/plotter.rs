@@ -29,8 +29,10 @@ impl PaperFit {
             return Err(CoreError::param("size", "the plan's canvas is empty"));
         }
         let (w, h) = (width_px as f64, height_px as f64);
-        let (pw, ph) =
-            paper_mm.unwrap_or((160.0 + 2.0 * margin_mm, 160.0 * h / w + 2.0 * margin_mm));
+        let (pw, ph) = match paper_mm {
+            Some((pw, ph)) => check_paper_mm(pw, ph)?,
+            None => (160.0 + 2.0 * margin_mm, 160.0 * h / w + 2.0 * margin_mm),
+        };
         if !(margin_mm.is_finite() && margin_mm >= 0.0 && 2.0 * margin_mm < pw.min(ph)) {
             return Err(CoreError::param(
                 "margin_mm",
@@ -57,6 +59,24 @@ impl PaperFit {
     }
 }
 
+/// The largest paper side accepted (mm): 10 m.
+pub const MAX_PAPER_MM: f64 = 10_000.0;
+
+/// A paper size in mm, checked: both sides finite, positive and at most [`MAX_PAPER_MM`].
+pub fn check_paper_mm(width_mm: f64, height_mm: f64) -> Result<(f64, f64)> {
+    let ok = |v: f64| v.is_finite() && v > 0.0 && v <= MAX_PAPER_MM;
+    if ok(width_mm) && ok(height_mm) {
+        Ok((width_mm, height_mm))
+    } else {
+        Err(CoreError::param(
+            "size",
+            format!(
+                "{width_mm}x{height_mm} mm is not a paper size (each side 0 to {MAX_PAPER_MM} mm)"
+            ),
+        ))
+    }
+}
+
 /// Parses a paper size such as `160x200mm`, `21x29.7cm`, `8.5x11in` or `160x200` (mm).
 pub fn parse_size(s: &str) -> Result<(f64, f64)> {
     let bad = || {
@@ -79,16 +99,7 @@ pub fn parse_size(s: &str) -> Result<(f64, f64)> {
     let (a, b) = num.split_once('x').ok_or_else(bad)?;
     let a: f64 = a.trim().parse().map_err(|_| bad())?;
     let b: f64 = b.trim().parse().map_err(|_| bad())?;
-    if !(a.is_finite()
-        && b.is_finite()
-        && a > 0.0
-        && b > 0.0
-        && a * unit <= 10_000.0
-        && b * unit <= 10_000.0)
-    {
-        return Err(bad());
-    }
-    Ok((a * unit, b * unit))
+    check_paper_mm(a * unit, b * unit).map_err(|_| bad())
 }
 
 /// Speeds and delays a drawing-time estimate assumes.
@@ -168,6 +179,15 @@ mod tests {
         for bad in ["", "160", "axb", "0x10mm", "-5x10", "10x10km"] {
             assert!(parse_size(bad).is_err(), "{bad}");
         }
+    }
+
+    #[test]
+    fn paper_sizes_are_checked_once_for_text_and_numbers() {
+        assert!(parse_size("10000x10mm").is_ok());
+        assert!(parse_size("10001x10mm").is_err());
+        assert!(PaperFit::new(10, 10, Some((10_001.0, 10.0)), 0.0).is_err());
+        assert!(PaperFit::new(10, 10, Some((f64::INFINITY, 10.0)), 0.0).is_err());
+        assert!(PaperFit::new(10, 10, Some((MAX_PAPER_MM, 10.0)), 0.0).is_ok());
     }
 
     #[test]
