@@ -95,27 +95,37 @@ pub fn gaussian_blur(data: &mut [f32], w: usize, h: usize, sigma: f32) {
     let sum: f32 = kernel.iter().sum();
     kernel.iter_mut().for_each(|k| *k /= sum);
     let mut tmp = vec![0f32; data.len()];
-    let (wi, hi) = (w as isize, h as isize);
+    let r = radius as usize;
+    // Horizontal: clamped reads only near the edges; the same sums, in the same order, inside.
     for y in 0..h {
         let row = &data[y * w..(y + 1) * w];
-        for x in 0..wi {
+        let out = &mut tmp[y * w..(y + 1) * w];
+        for (x, o) in out.iter_mut().enumerate() {
             let mut acc = 0.0;
-            for (k, kv) in kernel.iter().enumerate() {
-                let xx = (x + k as isize - radius).clamp(0, wi - 1) as usize;
-                acc += kv * row[xx];
+            if x >= r && x + r < w {
+                for (kv, v) in kernel.iter().zip(&row[x - r..=x + r]) {
+                    acc += kv * v;
+                }
+            } else {
+                for (k, kv) in kernel.iter().enumerate() {
+                    let xx = (x as isize + k as isize - radius).clamp(0, w as isize - 1) as usize;
+                    acc += kv * row[xx];
+                }
             }
-            tmp[y * w + x as usize] = acc;
+            *o = acc;
         }
     }
-    for y in 0..hi {
-        for x in 0..w {
-            let mut acc = 0.0;
-            for (k, kv) in kernel.iter().enumerate() {
-                let yy = (y + k as isize - radius).clamp(0, hi - 1) as usize;
-                acc += kv * tmp[yy * w + x];
+    // Vertical: whole rows at a time (cache-friendly), each pixel summed in kernel order.
+    let mut acc = vec![0f32; w];
+    for y in 0..h {
+        acc.iter_mut().for_each(|a| *a = 0.0);
+        for (k, kv) in kernel.iter().enumerate() {
+            let yy = (y as isize + k as isize - radius).clamp(0, h as isize - 1) as usize;
+            for (a, v) in acc.iter_mut().zip(&tmp[yy * w..(yy + 1) * w]) {
+                *a += kv * v;
             }
-            data[y as usize * w + x] = acc;
         }
+        data[y * w..(y + 1) * w].copy_from_slice(&acc);
     }
 }
 
