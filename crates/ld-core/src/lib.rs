@@ -37,6 +37,7 @@ pub mod color;
 pub mod comparison;
 pub mod error;
 pub mod evaluation;
+pub mod footprint;
 pub mod frames;
 pub mod gcode;
 pub mod metrics;

@@ -41,6 +41,23 @@ impl Stroke {
     }
 }
 
+#[cfg(test)]
+impl Stroke {
+    /// A stroke for tests: index 0, palette colour 0 (`rgb`), segment 1, frame and bin 0.
+    pub(crate) fn for_tests(points: Vec<[f32; 2]>, width_px: f32, rgb: [u8; 3]) -> Self {
+        Self {
+            index: 0,
+            points,
+            width_px,
+            color: 0,
+            rgb,
+            segment: 1,
+            frame: 0,
+            depth_bin: 0,
+        }
+    }
+}
+
 /// Every parameter of the planner, recorded in the plan.
 ///
 /// Deserialising fills the fields not given from [`PlanParams::default`] and refuses unknown

@@ -25,6 +25,36 @@ pub struct RgbImage {
     pub data: Vec<u8>,
 }
 
+/// Read access to a canvas being painted, for strokes that look at what is already there.
+pub trait CanvasPixels {
+    /// Colour of pixel (x, y).
+    fn rgb_at(&self, x: usize, y: usize) -> [u8; 3];
+}
+
+impl CanvasPixels for Canvas {
+    fn rgb_at(&self, x: usize, y: usize) -> [u8; 3] {
+        self.rgb(x, y)
+    }
+}
+
+impl CanvasPixels for RgbImage {
+    fn rgb_at(&self, x: usize, y: usize) -> [u8; 3] {
+        let i = (y * self.width_px + x) * 3;
+        [self.data[i], self.data[i + 1], self.data[i + 2]]
+    }
+}
+
+impl RgbImage {
+    /// A white image.
+    pub fn white(width_px: usize, height_px: usize) -> Self {
+        Self {
+            width_px,
+            height_px,
+            data: vec![255; width_px * height_px * 3],
+        }
+    }
+}
+
 impl Canvas {
     /// A white canvas.
     pub fn new(width_px: usize, height_px: usize) -> Result<Self> {
@@ -56,37 +86,26 @@ impl Canvas {
         [p.red(), p.green(), p.blue()]
     }
 
-    /// Paints one stroke: a smooth curve through its points (quadratic segments through the
-    /// midpoints), or a round dot when it has a single point.
+    /// Paints one stroke: its [`outline`] filled with the stroke's colour.
     pub fn draw(&mut self, stroke: &Stroke) {
-        let [r, g, b] = stroke.rgb;
+        self.draw_points(&stroke.points, stroke.width_px, stroke.rgb);
+    }
+
+    /// Paints the stroke through `points` of `width_px` in colour `rgb`.
+    pub fn draw_points(&mut self, points: &[[f32; 2]], width_px: f32, rgb: [u8; 3]) {
+        let [r, g, b] = rgb;
         let mut paint = Paint::default();
         paint.set_color_rgba8(r, g, b, 255);
         paint.anti_alias = true;
-        let pts = &stroke.points;
-        if pts.len() == 1 {
-            if let Some(path) =
-                PathBuilder::from_circle(pts[0][0], pts[0][1], stroke.width_px / 2.0)
-            {
-                self.pixmap.fill_path(
-                    &path,
-                    &paint,
-                    FillRule::Winding,
-                    Transform::identity(),
-                    None,
-                );
-            }
-            return;
+        if let Some(path) = outline(points, width_px) {
+            self.pixmap.fill_path(
+                &path,
+                &paint,
+                FillRule::Winding,
+                Transform::identity(),
+                None,
+            );
         }
-        let Some(path) = curve_path(pts) else { return };
-        let sk = SkStroke {
-            width: stroke.width_px,
-            line_cap: LineCap::Round,
-            line_join: LineJoin::Round,
-            ..SkStroke::default()
-        };
-        self.pixmap
-            .stroke_path(&path, &paint, &sk, Transform::identity(), None);
     }
 
     /// The canvas as RGB bytes.
@@ -105,9 +124,26 @@ impl Canvas {
     }
 }
 
+/// The filled shape of a stroke: a smooth curve through its points (quadratic segments through
+/// the midpoints) stroked with round caps and joins at `width_px`, or a round dot when it has a
+/// single point. Drawing and the footprints of [`crate::footprint`] both fill this shape, so a
+/// footprint predicts the canvas exactly.
+pub fn outline(points: &[[f32; 2]], width_px: f32) -> Option<tiny_skia::Path> {
+    if points.len() == 1 {
+        return PathBuilder::from_circle(points[0][0], points[0][1], width_px / 2.0);
+    }
+    let sk = SkStroke {
+        width: width_px,
+        line_cap: LineCap::Round,
+        line_join: LineJoin::Round,
+        ..SkStroke::default()
+    };
+    curve_path(points)?.stroke(&sk, 1.0)
+}
+
 fn curve_path(pts: &[[f32; 2]]) -> Option<tiny_skia::Path> {
     let mut pb = PathBuilder::new();
-    pb.move_to(pts[0][0], pts[0][1]);
+    pb.move_to(pts.first()?[0], pts.first()?[1]);
     if pts.len() == 2 {
         pb.line_to(pts[1][0], pts[1][1]);
     } else {
@@ -159,16 +195,7 @@ mod tests {
     use super::*;
 
     fn stroke(points: Vec<[f32; 2]>, rgb: [u8; 3]) -> Stroke {
-        Stroke {
-            index: 0,
-            points,
-            width_px: 6.0,
-            color: 0,
-            rgb,
-            segment: 1,
-            frame: 0,
-            depth_bin: 0,
-        }
+        Stroke::for_tests(points, 6.0, rgb)
     }
 
     #[test]
