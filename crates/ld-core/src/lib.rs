@@ -43,6 +43,7 @@ pub mod gcode;
 pub mod metrics;
 mod named;
 pub mod orders;
+pub mod painting_error;
 pub mod palette;
 pub mod plan;
 pub mod plan_io;

@@ -1,7 +1,7 @@
 //! Step 1 of the method: the palette. k-means (k-means++ initialisation, seeded) over the
 //! image's colours in RGB (the paper's choice) or CIELAB; every stroke colour snaps to it.
 
-use crate::color::{Lab, dist2, image_to_lab, rgb_f32, rgb_to_lab, rgb_u8};
+use crate::color::{Lab, dist2, image_to_lab, rgb_dist2, rgb_f32, rgb_to_lab, rgb_u8};
 use crate::error::{CoreError, Result};
 use crate::rng::Rng;
 
@@ -145,13 +145,73 @@ impl Palette {
                 ])
             })
             .collect();
-        colors.sort_by(|a, b| {
-            rgb_to_lab(*b)[0]
-                .total_cmp(&rgb_to_lab(*a)[0])
-                .then(a.cmp(b))
-        });
-        colors.dedup();
+        light_to_dark(&mut colors);
         Ok(Self::from_colors(colors, space))
+    }
+
+    /// This palette grown to exactly `k` distinct colours where k-means found fewer: the
+    /// colours of `rgb` (an image) farthest from the palette first, then greys; light to dark.
+    pub fn with_exactly(self, k: usize, rgb: &[u8]) -> Self {
+        let mut colors = self.colors;
+        if colors.len() >= k {
+            return Self::from_colors(colors, self.space);
+        }
+        let n = rgb.len() / 3;
+        let stride = n.div_ceil(MAX_SAMPLES).max(1);
+        let samples: Vec<[u8; 3]> = rgb
+            .chunks_exact(3)
+            .step_by(stride)
+            .map(|p| [p[0], p[1], p[2]])
+            .collect();
+        while colors.len() < k {
+            let farthest = samples
+                .iter()
+                .map(|&c| {
+                    (
+                        colors
+                            .iter()
+                            .map(|&p| rgb_dist2(p, c))
+                            .min()
+                            .unwrap_or(i32::MAX),
+                        c,
+                    )
+                })
+                .max_by(|a, b| a.0.cmp(&b.0).then(b.1.cmp(&a.1)));
+            match farthest {
+                Some((d, c)) if d > 0 => colors.push(c),
+                _ => break,
+            }
+        }
+        // Fewer distinct colours in the image than k: greys, halving the gaps (0, 255, 128, …).
+        let mut greys: Vec<u8> = vec![0, 255];
+        let mut step = 128u16;
+        while step > 0 {
+            greys.extend((step..256).step_by(2 * step as usize).map(|v| v as u8));
+            step /= 2;
+        }
+        for g in greys {
+            if colors.len() >= k {
+                break;
+            }
+            if !colors.contains(&[g, g, g]) {
+                colors.push([g, g, g]);
+            }
+        }
+        light_to_dark(&mut colors);
+        Self::from_colors(colors, self.space)
+    }
+
+    /// The palette with its colours replaced by `colors` (same length), sorted light to dark
+    /// again, and where each old index went.
+    pub fn recolored(&self, colors: &[[u8; 3]]) -> (Self, Vec<usize>) {
+        let mut order: Vec<usize> = (0..colors.len()).collect();
+        order.sort_by(|&a, &b| light_first(colors[a], colors[b]).then(a.cmp(&b)));
+        let mut moved = vec![0; colors.len()];
+        for (new, &old) in order.iter().enumerate() {
+            moved[old] = new;
+        }
+        let sorted = order.iter().map(|&i| colors[i]).collect();
+        (Self::from_colors(sorted, self.space), moved)
     }
 
     /// Number of colours.
@@ -167,6 +227,82 @@ impl Palette {
     /// Index of the palette colour nearest to `c` in the palette's space.
     pub fn snap(&self, c: [u8; 3]) -> usize {
         nearest(&self.coords, to_space(c, self.space))
+    }
+
+    /// Indices of the `m` palette colours nearest to `c` in the palette's space, nearest first
+    /// (ties by index).
+    pub fn nearest(&self, c: [u8; 3], m: usize) -> Vec<usize> {
+        let p = to_space(c, self.space);
+        let mut by: Vec<(f32, usize)> = self
+            .coords
+            .iter()
+            .enumerate()
+            .map(|(i, q)| (dist2(*q, p), i))
+            .collect();
+        by.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        by.into_iter().take(m).map(|(_, i)| i).collect()
+    }
+}
+
+/// The palette order: lighter (CIELAB L) first, then by RGB.
+fn light_first(a: [u8; 3], b: [u8; 3]) -> std::cmp::Ordering {
+    rgb_to_lab(b)[0]
+        .total_cmp(&rgb_to_lab(a)[0])
+        .then(a.cmp(&b))
+}
+
+/// Sorts colours light to dark and drops repeats.
+fn light_to_dark(colors: &mut Vec<[u8; 3]>) {
+    colors.sort_by(|a, b| light_first(*a, *b));
+    colors.dedup();
+}
+
+/// Where each palette colour shows in a painting: per colour and channel, a histogram of the
+/// photo's values under it, weighted by how much of the colour shows there.
+#[derive(Debug, Clone)]
+pub struct Visibility {
+    hist: Vec<[[u32; 256]; 3]>,
+}
+
+impl Visibility {
+    /// Empty histograms for a palette of `k` colours.
+    pub fn new(k: usize) -> Self {
+        Self {
+            hist: vec![[[0; 256]; 3]; k],
+        }
+    }
+
+    /// Palette colour `color` shows with `weight` over a pixel where the photo is `photo`.
+    pub fn add(&mut self, color: usize, photo: [u8; 3], weight: u32) {
+        if let Some(h) = self.hist.get_mut(color) {
+            for c in 0..3 {
+                h[c][usize::from(photo[c])] += weight;
+            }
+        }
+    }
+
+    /// For each colour, the weighted per-channel median of the photo where it shows — the
+    /// colour that minimises the painting's absolute error there — or `None` where it never
+    /// shows.
+    pub fn medians(&self) -> Vec<Option<[u8; 3]>> {
+        self.hist
+            .iter()
+            .map(|h| {
+                let total: u64 = h[0].iter().map(|&v| u64::from(v)).sum();
+                (total > 0).then(|| {
+                    let median = |ch: &[u32; 256]| {
+                        let mut acc = 0u64;
+                        ch.iter()
+                            .position(|&v| {
+                                acc += u64::from(v);
+                                2 * acc >= total
+                            })
+                            .unwrap_or(255) as u8
+                    };
+                    [median(&h[0]), median(&h[1]), median(&h[2])]
+                })
+            })
+            .collect()
     }
 }
 
@@ -275,5 +411,49 @@ mod tests {
         for (i, c) in a.colors.iter().enumerate() {
             assert_eq!(a.snap(*c), i);
         }
+    }
+
+    #[test]
+    fn exactly_k_colours_even_from_an_image_with_fewer() {
+        let img = two_tone(300);
+        let p = Palette::kmeans(&img, 6, ColorSpace::Rgb, 1)
+            .unwrap()
+            .with_exactly(6, &img);
+        assert_eq!(p.len(), 6);
+        let mut distinct = p.colors.clone();
+        distinct.dedup();
+        assert_eq!(distinct.len(), 6, "{:?}", p.colors);
+        assert!(p.colors.contains(&[250, 10, 10]) && p.colors.contains(&[10, 10, 240]));
+        let light: Vec<f32> = p.colors.iter().map(|c| rgb_to_lab(*c)[0]).collect();
+        assert!(light.windows(2).all(|w| w[0] >= w[1]), "light to dark");
+        // A photo's own colours come first: a third colour of the image joins before greys.
+        let mut three = two_tone(300);
+        three.extend([0u8, 200, 0].repeat(5));
+        let p = Palette::kmeans(&three, 2, ColorSpace::Rgb, 1)
+            .unwrap()
+            .with_exactly(3, &three);
+        assert_eq!(p.len(), 3);
+        assert!(p.colors.contains(&[0, 200, 0]), "{:?}", p.colors);
+        // Enough colours already: unchanged.
+        let q = Palette::kmeans(&three, 3, ColorSpace::Rgb, 1).unwrap();
+        assert_eq!(q.clone().with_exactly(3, &three), q);
+    }
+
+    #[test]
+    fn visibility_medians_and_recolouring() {
+        let mut v = Visibility::new(3);
+        v.add(0, [10, 20, 30], 1);
+        v.add(0, [12, 200, 31], 1);
+        v.add(0, [90, 90, 90], 3);
+        v.add(1, [5, 5, 5], 255);
+        let m = v.medians();
+        assert_eq!(m[0], Some([90, 90, 90]), "weights count");
+        assert_eq!(m[1], Some([5, 5, 5]));
+        assert_eq!(m[2], None, "a colour that never shows");
+        let p = Palette::from_colors(vec![[200, 200, 200], [100, 100, 100]], ColorSpace::Rgb);
+        let (q, moved) = p.recolored(&[[10, 10, 10], [250, 250, 250]]);
+        assert_eq!(q.colors, vec![[250, 250, 250], [10, 10, 10]]);
+        assert_eq!(moved, vec![1, 0]);
+        assert_eq!(q.snap([20, 20, 20]), 1);
     }
 }
