@@ -6,6 +6,14 @@
 //! ([`planner`]) over predictions ([`predictions`]), seeds ([`seeds`]), depth frames
 //! (Algorithm 1, [`frames`]), strokes ([`strokes`]) and rendering ([`render`]).
 //!
+//! By default the strokes are *fitted* ([`painter`]): each seed's stroke is the variant that
+//! lowers the painting's error most ([`variants`]), judged over its exact footprint
+//! ([`footprint`], [`painting_error`]), moved within its superpixel when none lowers it
+//! ([`alternatives`]); then a refinement pass, in the drawing order, recolours, reshapes or
+//! replaces strokes and refits the palette to where its colours show ([`refine`]). Every
+//! stroke keeps its prediction, frame and place in the order. `stroke_method = plain` gives
+//! the paper's strokes.
+//!
 //! The scene's contract (contract 1, `scene.npz`) is [`scene`]: [`Scene::from_arrays`] checks
 //! every rule of it. The plan (contract 2) is [`plan`]: [`PlanParams::validate`] checks every
 //! parameter range.
@@ -30,6 +38,7 @@
 //! # Ok::<(), ld_core::CoreError>(())
 //! ```
 
+pub mod alternatives;
 pub mod artifacts;
 pub mod atomic;
 pub mod cell_order;
@@ -43,6 +52,7 @@ pub mod gcode;
 pub mod metrics;
 mod named;
 pub mod orders;
+pub mod painter;
 pub mod painting_error;
 pub mod palette;
 pub mod plan;
@@ -51,6 +61,7 @@ pub mod planner;
 pub mod plotter;
 pub mod predictions;
 pub mod reference;
+pub mod refine;
 pub mod render;
 pub mod rng;
 pub mod scene;
@@ -59,6 +70,7 @@ pub mod semantic;
 pub mod strokes;
 pub mod svg;
 pub mod synthetic;
+pub mod variants;
 
 pub use cell_order::CellOrder;
 pub use error::{CoreError, Result};

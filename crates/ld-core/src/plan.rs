@@ -6,7 +6,10 @@ use serde::{Deserialize, Serialize};
 use crate::cell_order::CellOrder;
 use crate::error::CoreError;
 use crate::orders::Order;
+use crate::painter::FirstPaintSummary;
 use crate::palette::{ColorSpace, check_palette_size};
+use crate::refine::RefineSummary;
+use crate::strokes::StrokeMethod;
 
 /// Version of contract 2 this crate writes and reads.
 pub const PLAN_VERSION: u32 = 1;
@@ -100,6 +103,30 @@ pub struct PlanParams {
         skip_serializing_if = "CellOrder::is_raster"
     )]
     pub cell_order: CellOrder,
+    /// How each seed's stroke is made: `fitted` (default) or the paper's `plain`. Left out of
+    /// the plan when plain, so that plain plans are byte for byte what they were before the
+    /// option; a plan without it was drawn plain.
+    #[serde(
+        default = "StrokeMethod::unrecorded",
+        skip_serializing_if = "StrokeMethod::is_plain"
+    )]
+    pub stroke_method: StrokeMethod,
+    /// Refinement passes over the painted strokes (fitted strokes only; 0 = none), at most
+    /// [`MAX_REFINE_PASSES`]. The deterministic bound of refinement: the same seed gives the
+    /// same plan. Left out of the plan at its default.
+    #[serde(
+        default = "default_refine_passes",
+        skip_serializing_if = "is_default_refine_passes"
+    )]
+    pub refine_passes: usize,
+    /// Wall-time cap of refinement in seconds (> 0), a safety net only: the default passes end
+    /// far sooner on a 512² scene, and a plan cut short by it depends on the machine's speed.
+    /// Left out of the plan at its default.
+    #[serde(
+        default = "default_refine_seconds",
+        skip_serializing_if = "is_default_refine_seconds"
+    )]
+    pub refine_seconds: f32,
 }
 
 impl Default for PlanParams {
@@ -123,8 +150,33 @@ impl Default for PlanParams {
             interleave_layers: 2,
             group_colors: false,
             cell_order: CellOrder::default(),
+            stroke_method: StrokeMethod::Fitted,
+            refine_passes: default_refine_passes(),
+            refine_seconds: default_refine_seconds(),
         }
     }
+}
+
+/// Refinement passes and its wall-time cap (seconds) by default.
+const DEFAULT_REFINE_PASSES: usize = 1;
+const DEFAULT_REFINE_SECONDS: f32 = 30.0;
+/// Most refinement passes accepted.
+pub const MAX_REFINE_PASSES: usize = 100;
+
+fn default_refine_passes() -> usize {
+    DEFAULT_REFINE_PASSES
+}
+
+fn default_refine_seconds() -> f32 {
+    DEFAULT_REFINE_SECONDS
+}
+
+fn is_default_refine_passes(passes: &usize) -> bool {
+    *passes == DEFAULT_REFINE_PASSES
+}
+
+fn is_default_refine_seconds(seconds: &f32) -> bool {
+    *seconds == DEFAULT_REFINE_SECONDS
 }
 
 /// Largest blur sigmas and SLIC compactness accepted.
@@ -214,6 +266,24 @@ impl PlanParams {
                 format!("must be in 1..={MAX_GRID}, got {}", self.grid),
             ));
         }
+        if !(self.refine_seconds.is_finite() && self.refine_seconds > 0.0) {
+            return Err(CoreError::param(
+                "refine_seconds",
+                format!(
+                    "must be a positive number of seconds, got {}",
+                    self.refine_seconds
+                ),
+            ));
+        }
+        if self.refine_passes > MAX_REFINE_PASSES {
+            return Err(CoreError::param(
+                "refine_passes",
+                format!(
+                    "must be at most {MAX_REFINE_PASSES}, got {}",
+                    self.refine_passes
+                ),
+            ));
+        }
         if self.slic_iterations > MAX_SLIC_ITERATIONS {
             return Err(CoreError::param(
                 "slic_iterations",
@@ -250,6 +320,18 @@ pub struct PlanMeta {
     pub scene: serde_json::Value,
     /// The predictions in painting order with their seed and frame counts.
     pub predictions: Vec<PredictionSummary>,
+    /// What fitting and refinement did (fitted strokes only; absent in plans of plain strokes).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fit: Option<FitSummary>,
+}
+
+/// What fitting did to a plan's strokes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FitSummary {
+    pub first_paint: FirstPaintSummary,
+    /// Absent when refinement is off.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub refine: Option<RefineSummary>,
 }
 
 /// What the plan records of each prediction.
@@ -386,8 +468,9 @@ mod tests {
         let p: PlanParams =
             serde_json::from_str(r#"{"n": 50, "order": "coarse-to-fine", "color_space": "lab"}"#)
                 .unwrap();
-        // A field not given takes its default, but a missing cell order is the raster that
-        // plans written before the field existed were drawn in.
+        // A field not given takes its default, but a missing cell order is the raster and a
+        // missing stroke method the plain strokes that plans written before those fields
+        // existed were drawn with.
         assert_eq!(
             p,
             with(|p| {
@@ -395,6 +478,7 @@ mod tests {
                 p.order = Order::CoarseToFine;
                 p.color_space = ColorSpace::Lab;
                 p.cell_order = CellOrder::Raster;
+                p.stroke_method = StrokeMethod::Plain;
             })
         );
         let unknown = serde_json::from_str::<PlanParams>(r#"{"colour": 3}"#).unwrap_err();

@@ -2,20 +2,28 @@
 //! depth frames, strokes grown on the canvas as it is painted, the requested drawing order,
 //! and the rendered painting with its snapshots.
 
+use std::time::Duration;
+
+use crate::alternatives::Superpixels;
 use crate::color::image_to_lab;
 use crate::error::Result;
+use crate::footprint::{Footprint, paint_in_order};
 use crate::frames::{DepthHistogram, compute_frames};
 use crate::orders::{Order, StrokeKey, permutation};
+use crate::painter::{self, FirstPaintSummary, Fitter, FrameRules, Painter, SeedPlace};
+use crate::painting_error::ErrorCanvas;
 use crate::palette::Palette;
 use crate::plan::{
-    CanvasSize, PLAN_VERSION, Plan, PlanMeta, PlanParams, PredictionSummary, Stroke,
+    CanvasSize, FitSummary, PLAN_VERSION, Plan, PlanMeta, PlanParams, PredictionSummary, Stroke,
 };
 use crate::predictions::ordered_predictions;
 use crate::reference::Reference;
-use crate::render::{Canvas, RgbImage, render_in_order, snapshot_counts};
+use crate::refine::{RefineBudget, RefineSummary, RefinedStroke, refine};
+use crate::render::{RgbImage, render_in_order, snapshot_counts};
 use crate::scene::Scene;
 use crate::seeds::{SlicParams, SlicWorkspace, seed_counts};
-use crate::strokes::{StrokeParams, grow_stroke, make_stroke, stroke_color};
+use crate::strokes::{StrokeMethod, StrokeParams, free_index, make_stroke};
+use crate::variants::FitContext;
 
 /// A stage of planning, for progress reporting.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -68,6 +76,83 @@ pub fn group_colors_in_frames(strokes: &[Stroke], order: &mut [usize]) {
     }
 }
 
+/// The fitted strokes in drawing order (`strokes`, drawn as `perm` orders `fitted`): a stroke
+/// the cell tour reversed gets its points reversed and their footprint with them, so that the
+/// painting is exactly what the plan's strokes render to.
+fn fitted_in_order(
+    fitted: &[RefinedStroke],
+    perm: &[usize],
+    strokes: &[Stroke],
+    (w, h): (usize, usize),
+) -> Vec<RefinedStroke> {
+    perm.iter()
+        .zip(strokes)
+        .map(|(&i, s)| {
+            let mut r = fitted[i].clone();
+            if r.points != s.points {
+                r.points.clone_from(&s.points);
+                r.footprint = Footprint::of(&r.points, s.width_px, w, h);
+            }
+            r
+        })
+        .collect()
+}
+
+/// Fitted strokes in drawing order after [`refine_and_paint`].
+struct Finished {
+    image: RgbImage,
+    snapshots: Vec<(usize, RgbImage)>,
+    /// What refinement did and the palette it refit (`None` when refinement is off).
+    refined: Option<(RefineSummary, Option<Palette>)>,
+    /// Free colours in order of first use in the refined strokes (no palette).
+    free_palette: Vec<[u8; 3]>,
+}
+
+/// Refines fitted strokes in their drawing order (when refinement is on), writes the result
+/// into `strokes` (the same strokes, in the same order), and paints them from their footprints.
+fn refine_and_paint(
+    f: &Fitter,
+    scene: &Scene,
+    params: &PlanParams,
+    mut drawn: Vec<RefinedStroke>,
+    strokes: &mut [Stroke],
+    shot_counts: &[usize],
+) -> Finished {
+    let (w, h) = (scene.width_px, scene.height_px);
+    let mut refined = None;
+    let mut free_palette = Vec::new();
+    if params.refine_passes > 0 {
+        let budget = RefineBudget {
+            passes: params.refine_passes,
+            time_cap: Duration::from_secs_f32(params.refine_seconds),
+        };
+        let ctx = &f.ctx;
+        refined = Some(refine(
+            ctx,
+            &scene.image,
+            &f.superpixels,
+            &f.rules,
+            &mut drawn,
+            budget,
+        ));
+        for (s, r) in strokes.iter_mut().zip(&drawn) {
+            s.points.clone_from(&r.points);
+            s.rgb = r.rgb;
+            s.color = r
+                .palette_index
+                .unwrap_or_else(|| free_index(&mut free_palette, r.rgb));
+        }
+    }
+    let layers = drawn.iter().map(|r| (&r.footprint, r.rgb));
+    let (image, snapshots) = paint_in_order(w, h, layers, shot_counts);
+    Finished {
+        image,
+        snapshots,
+        refined,
+        free_palette,
+    }
+}
+
 /// Plans and paints a scene.
 pub fn plan_scene(
     scene: &Scene,
@@ -80,7 +165,15 @@ pub fn plan_scene(
 
     let palette = params
         .k
-        .map(|k| Palette::kmeans(&scene.image, k, params.color_space, params.seed))
+        .map(|k| {
+            Palette::kmeans(&scene.image, k, params.color_space, params.seed).map(|p| {
+                // Fitted strokes get exactly k pens; plain ones keep the paper's palette.
+                match params.stroke_method {
+                    StrokeMethod::Fitted => p.with_exactly(k, &scene.image),
+                    StrokeMethod::Plain => p,
+                }
+            })
+        })
         .transpose()?;
 
     // Predictions and seed counts (Algorithm 2, lines 1–2).
@@ -126,55 +219,97 @@ pub fn plan_scene(
         min_length_px: params.min_length_px,
         max_length_px: params.max_length_px,
         curvature: params.curvature,
+        heading: None,
     };
-    let mut canvas = Canvas::new(w, h)?;
+    let mut painter = match params.stroke_method {
+        StrokeMethod::Plain => painter::plain(w, h, &reference, palette.as_ref(), sp)?,
+        StrokeMethod::Fitted => Painter::Fitted(Box::new(Fitter {
+            canvas: ErrorCanvas::white(&scene.image, w, h),
+            ctx: FitContext {
+                reference: &reference,
+                palette: palette.as_ref(),
+                stroke: sp,
+            },
+            superpixels: Superpixels::collect(&ws, w * h, &counts),
+            rules: FrameRules {
+                depth: &scene.depth,
+                hist,
+                grid: params.grid,
+                width_px: w,
+                height_px: h,
+            },
+            summary: FirstPaintSummary::default(),
+        })),
+    };
     let mut free_palette = Vec::new();
     let mut strokes: Vec<Stroke> = Vec::with_capacity(n);
+    let mut fitted: Vec<RefinedStroke> = Vec::new();
     let mut keys: Vec<StrokeKey> = Vec::with_capacity(n);
     let shot_counts = snapshot_counts(n);
-    // Strokes are drawn as they are grown only when nothing reorders them afterwards.
+    // Strokes are drawn as they are grown only when nothing reorders or refines them afterwards.
+    let refines = params.stroke_method == StrokeMethod::Fitted && params.refine_passes > 0;
     let layered = params.order == Order::Layered
         && !params.group_colors
-        && !crate::cell_order::reorders(params);
+        && !crate::cell_order::reorders(params)
+        && !refines;
     let mut snapshots = Vec::new();
     let mut frame_index = 0;
     for (rank, (p, pred_frames)) in preds.iter().zip(&frames).enumerate() {
         for (local_frame, frame) in pred_frames.iter().enumerate() {
             for &si in &frame.seeds {
-                let s = seeds[rank][si];
-                let (x, y) = (s.x as usize, s.y as usize);
-                let color = stroke_color(&reference, x, y, palette.as_ref(), &mut free_palette);
-                let points = grow_stroke(&reference, &canvas, (x as f32, y as f32), color.rgb, sp);
+                let at = SeedPlace {
+                    rank,
+                    index: si,
+                    seed: seeds[rank][si],
+                    depth_bin: frame.depth_bin,
+                };
+                let placed = painter.place(at, &mut free_palette);
                 let stroke = make_stroke(
                     strokes.len(),
-                    points,
+                    placed.points,
                     params.width_px,
-                    color,
+                    placed.color,
                     p.id,
                     frame_index,
                     frame.depth_bin,
                 );
-                canvas.draw(&stroke);
+                if let Some(fp) = placed.footprint {
+                    fitted.push(RefinedStroke {
+                        points: stroke.points.clone(),
+                        footprint: fp,
+                        palette_index: palette.as_ref().map(|_| stroke.color),
+                        rgb: stroke.rgb,
+                        seed: placed.seed,
+                        place: at,
+                    });
+                }
                 keys.push(StrokeKey {
                     prediction: rank,
                     is_thing: p.is_thing,
                     local_frame,
-                    seed: (s.x, s.y),
+                    seed: placed.seed,
                     length_px: stroke.length_px(),
                 });
                 strokes.push(stroke);
                 if layered && shot_counts.contains(&strokes.len()) {
-                    snapshots.push((strokes.len(), canvas.to_rgb()));
+                    snapshots.push((strokes.len(), painter.image()));
                 }
                 progress(Stage::Strokes, strokes.len(), n);
             }
             frame_index += 1;
         }
     }
+    let first_paint = match &painter {
+        Painter::Fitted(f) => Some(f.summary.clone()),
+        Painter::Plain { .. } => None,
+    };
 
-    // The requested order over the same strokes.
+    // The requested order over the same strokes, then (fitted strokes) their refinement in
+    // that order.
+    let mut refined = None;
+    let mut refit_palette = None;
     let (image, snapshots) = if layered {
-        (canvas.to_rgb(), snapshots)
+        (painter.image(), snapshots)
     } else {
         let mut perm = permutation(params.order, &keys, params.interleave_layers, params.seed);
         if params.group_colors {
@@ -182,9 +317,23 @@ pub fn plan_scene(
         }
         crate::cell_order::apply(params, &keys, (w, h), &mut strokes, &mut perm);
         strokes = perm.iter().map(|&i| strokes[i].clone()).collect();
-        let identity: Vec<usize> = (0..strokes.len()).collect();
         progress(Stage::Render, 0, 1);
-        render_in_order(w, h, &strokes, &identity, &shot_counts)?
+        match &painter {
+            Painter::Fitted(f) => {
+                let drawn = fitted_in_order(&fitted, &perm, &strokes, (w, h));
+                let done = refine_and_paint(f, scene, params, drawn, &mut strokes, &shot_counts);
+                if let Some((summary, refit)) = done.refined {
+                    refined = Some(summary);
+                    refit_palette = refit;
+                    free_palette = done.free_palette;
+                }
+                (done.image, done.snapshots)
+            }
+            Painter::Plain { .. } => {
+                let identity: Vec<usize> = (0..strokes.len()).collect();
+                render_in_order(w, h, &strokes, &identity, &shot_counts)?
+            }
+        }
     };
     for (i, s) in strokes.iter_mut().enumerate() {
         s.index = i;
@@ -206,7 +355,7 @@ pub fn plan_scene(
             frames: f.len(),
         })
         .collect();
-    let palette_colors = palette.map_or(free_palette, |p| p.colors);
+    let palette_colors = refit_palette.or(palette).map_or(free_palette, |p| p.colors);
     let meta = PlanMeta {
         version: PLAN_VERSION,
         canvas: CanvasSize {
@@ -227,6 +376,10 @@ pub fn plan_scene(
             "meta": scene.meta,
         }),
         predictions,
+        fit: first_paint.map(|first_paint| FitSummary {
+            first_paint,
+            refine: refined,
+        }),
     };
     Ok(Painting {
         plan: Plan { meta, strokes },

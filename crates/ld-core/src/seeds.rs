@@ -80,6 +80,13 @@ impl SlicWorkspace {
         }
     }
 
+    /// The superpixel of pixel `i` as (prediction, index of its seed), once that prediction's
+    /// seeds are computed; `None` for a pixel no superpixel took.
+    pub fn superpixel(&self, i: usize) -> Option<(u32, u32)> {
+        let (owner, label) = (*self.owner.get(i)?, *self.label.get(i)?);
+        (owner != UNASSIGNED && label != UNASSIGNED).then_some((owner, label))
+    }
+
     /// Computes `k` seeds inside prediction `pred` whose pixels (row-major, ascending) are given.
     pub fn seeds(
         &mut self,

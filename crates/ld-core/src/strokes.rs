@@ -11,11 +11,51 @@ use crate::color::rgb_u8;
 use crate::palette::Palette;
 use crate::plan::Stroke;
 use crate::reference::Reference;
-use crate::render::Canvas;
+use crate::render::CanvasPixels;
 
 /// Gradient magnitudes below this (Sobel units on 0–255 luminance) count as flat: the stroke
 /// keeps its previous direction there.
 const FLAT_GRADIENT: f32 = 4.0;
+
+/// How the stroke of each seed is made.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum StrokeMethod {
+    /// The paper's strokes: colour sampled at the seed, grown once, always kept.
+    Plain,
+    /// Strokes that earn their place: colour from the reference under the whole footprint,
+    /// the best of a few variants by painting error, moved within the seed's superpixel when
+    /// none lowers the error, then refined ([`crate::variants`], [`crate::alternatives`],
+    /// [`crate::refine`]).
+    #[default]
+    Fitted,
+}
+
+impl StrokeMethod {
+    /// Every method, for help texts.
+    pub const ALL: [StrokeMethod; 2] = [StrokeMethod::Plain, StrokeMethod::Fitted];
+
+    /// The method's name as the CLI and the plan spell it.
+    pub fn name(self) -> &'static str {
+        match self {
+            StrokeMethod::Plain => "plain",
+            StrokeMethod::Fitted => "fitted",
+        }
+    }
+
+    /// What a plan that records no stroke method used (plans written before the option
+    /// existed, and plans of plain strokes, which leave the key out so that they stay byte for
+    /// byte as before).
+    pub fn unrecorded() -> Self {
+        StrokeMethod::Plain
+    }
+
+    /// `true` for [`StrokeMethod::Plain`] (serde's `skip_serializing_if`).
+    pub fn is_plain(&self) -> bool {
+        *self == StrokeMethod::Plain
+    }
+}
+
+crate::named::named_enum!(StrokeMethod, "stroke method");
 
 /// Stroke-growing parameters.
 #[derive(Debug, Clone, Copy)]
@@ -24,6 +64,23 @@ pub struct StrokeParams {
     pub min_length_px: f32,
     pub max_length_px: f32,
     pub curvature: f32,
+    /// Direction of the first step (unit vector); `None` follows the image. With curvature 0
+    /// the stroke keeps it: a straight stroke in a chosen direction.
+    pub heading: Option<(f32, f32)>,
+}
+
+#[cfg(test)]
+impl StrokeParams {
+    /// Width 6 px, following the image (no fixed heading).
+    pub(crate) fn for_tests(min_length_px: f32, max_length_px: f32, curvature: f32) -> Self {
+        Self {
+            width_px: 6.0,
+            min_length_px,
+            max_length_px,
+            curvature,
+            heading: None,
+        }
+    }
 }
 
 /// Colour of a stroke: palette index and RGB.
@@ -51,20 +108,22 @@ pub fn stroke_color(
                 rgb: p.colors[index],
             }
         }
-        None => {
-            let index = free_palette
-                .iter()
-                .position(|c| *c == sampled)
-                .unwrap_or_else(|| {
-                    free_palette.push(sampled);
-                    free_palette.len() - 1
-                });
-            StrokeColor {
-                index,
-                rgb: sampled,
-            }
-        }
+        None => StrokeColor {
+            index: free_index(free_palette, sampled),
+            rgb: sampled,
+        },
     }
+}
+
+/// Index of a free colour in `free_palette`, which collects colours in order of first use.
+pub fn free_index(free_palette: &mut Vec<[u8; 3]>, rgb: [u8; 3]) -> usize {
+    free_palette
+        .iter()
+        .position(|c| *c == rgb)
+        .unwrap_or_else(|| {
+            free_palette.push(rgb);
+            free_palette.len() - 1
+        })
 }
 
 fn d2(a: [f32; 3], b: [f32; 3]) -> f32 {
@@ -72,9 +131,9 @@ fn d2(a: [f32; 3], b: [f32; 3]) -> f32 {
 }
 
 /// Grows the polyline of a stroke from seed (x, y) with colour `rgb`, reading the current canvas.
-pub fn grow_stroke(
+pub fn grow_stroke<C: CanvasPixels + ?Sized>(
     reference: &Reference,
-    canvas: &Canvas,
+    canvas: &C,
     seed: (f32, f32),
     rgb: [u8; 3],
     params: StrokeParams,
@@ -124,7 +183,7 @@ pub fn grow_stroke(
             let (qx, qy) = (nx.round() as usize, ny.round() as usize);
             if already + length + step > params.min_length_px {
                 let r = reference.at(qx, qy);
-                let c = canvas.rgb(qx, qy).map(f32::from);
+                let c = canvas.rgb_at(qx, qy).map(f32::from);
                 if d2(r, c) < d2(r, color) {
                     break;
                 }
@@ -140,7 +199,7 @@ pub fn grow_stroke(
     };
 
     let half = params.max_length_px / 2.0;
-    let (forward, first_dir) = walk(None, half, 0.0);
+    let (forward, first_dir) = walk(params.heading, half, 0.0);
     let fwd_len = forward.len() as f32 * step;
     let back_start = first_dir.map(|d| (-d.0, -d.1));
     let (backward, _) = walk(
@@ -203,14 +262,10 @@ pub fn make_stroke(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::render::Canvas;
 
     fn params() -> StrokeParams {
-        StrokeParams {
-            width_px: 6.0,
-            min_length_px: 8.0,
-            max_length_px: 60.0,
-            curvature: 0.7,
-        }
+        StrokeParams::for_tests(8.0, 60.0, 0.7)
     }
 
     #[test]
@@ -261,16 +316,7 @@ mod tests {
         let img = vec![128u8; w * h * 3];
         let r = Reference::new(&img, w, h, 0.0, 0.0);
         let mut canvas = Canvas::new(w, h).unwrap();
-        let grey = Stroke {
-            index: 0,
-            points: vec![[0.0, 40.0], [79.0, 40.0]],
-            width_px: 80.0,
-            color: 0,
-            rgb: [128, 128, 128],
-            segment: 1,
-            frame: 0,
-            depth_bin: 0,
-        };
+        let grey = Stroke::for_tests(vec![[0.0, 40.0], [79.0, 40.0]], 80.0, [128, 128, 128]);
         canvas.draw(&grey);
         let pts = grow_stroke(&r, &canvas, (40.0, 40.0), [120, 120, 120], params());
         let len: f32 = pts

@@ -223,6 +223,7 @@ mod tests {
                 parameters: PlanParams::default(),
                 scene: serde_json::json!({}),
                 predictions: vec![],
+                fit: None,
             },
             strokes: vec![
                 mk(0, 1, vec![[0.0, 0.0], [10.0, 0.0]]),

@@ -80,9 +80,15 @@ fn layered_plan_follows_algorithm_2() {
     plan.check().unwrap();
 }
 
+/// Before refinement (which works in each order's own drawing order) every order draws the
+/// strokes the layered order grew.
 #[test]
 fn every_order_draws_the_same_strokes() {
     let scene = synthetic::scene(120, 90);
+    let params = |n, k, order| PlanParams {
+        refine_passes: 0,
+        ..params(n, k, order)
+    };
     let base = plan_scene(
         &scene,
         &params(200, Some(3), Order::Layered),
@@ -235,6 +241,30 @@ fn bad_parameters_are_rejected_by_name() {
             },
             "depth_bins",
         ),
+        (
+            PlanParams {
+                n: 10,
+                refine_seconds: 0.0,
+                ..PlanParams::default()
+            },
+            "refine_seconds",
+        ),
+        (
+            PlanParams {
+                n: 10,
+                refine_seconds: f32::NAN,
+                ..PlanParams::default()
+            },
+            "refine_seconds",
+        ),
+        (
+            PlanParams {
+                n: 10,
+                refine_passes: 101,
+                ..PlanParams::default()
+            },
+            "refine_passes",
+        ),
     ];
     for (p, name) in cases {
         let msg = plan_scene(&scene, &p, &mut |_, _, _| {})
@@ -258,7 +288,11 @@ fn bad_parameters_are_rejected_by_name() {
 #[test]
 fn grouping_colours_keeps_frames_and_cuts_pen_changes() {
     let scene = synthetic::scene(160, 120);
-    let base = params(400, Some(4), Order::Layered);
+    // Unrefined, so that both orders draw the same strokes.
+    let base = PlanParams {
+        refine_passes: 0,
+        ..params(400, Some(4), Order::Layered)
+    };
     let plain = plan_scene(&scene, &base, &mut |_, _, _| {}).unwrap();
     let grouped = plan_scene(
         &scene,

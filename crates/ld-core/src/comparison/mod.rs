@@ -1,5 +1,6 @@
 //! Every order on the same strokes: the scene planned once per order — strokes
-//! are always grown in the layered raster order, so every variant draws the same strokes
+//! are always grown in the layered raster order and planned without refinement (which works
+//! in each order's own drawing order), so every variant draws the same strokes
 //! (checked: [`same_strokes`]) — each plan evaluated ([`crate::evaluation`]), and the
 //! results as a table ([`table`]), a plot of the progress curves ([`curves_plot`]) and a
 //! contact sheet of the partial canvases ([`contact_sheet`]).
@@ -75,7 +76,8 @@ pub struct Compared {
     pub snapshots: Vec<Snapshot>,
 }
 
-/// Plans `scene` with `base` in `variant`'s order and evaluates the plan.
+/// Plans `scene` with `base` in `variant`'s order, unrefined so that every variant draws the
+/// same strokes, and evaluates the plan.
 pub fn compare_variant(
     scene: &Scene,
     base: &PlanParams,
@@ -85,6 +87,7 @@ pub fn compare_variant(
     let params = PlanParams {
         order: variant.order,
         cell_order: variant.cell_order,
+        refine_passes: 0,
         ..base.clone()
     };
     let painting = plan_scene(scene, &params, &mut |_, _, _| {})?;
