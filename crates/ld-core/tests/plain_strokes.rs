@@ -1,0 +1,104 @@
+//! `stroke_method = plain` is the planner as it was before fitted strokes, byte for byte: the
+//! plan files (MCAP and JSON) and the painting of a few configurations hash to the digests the
+//! planner gave before fitting existed (commit 26d2279, with the same parameters).
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use ld_core::plan_io::plan_to_mcap_bytes;
+use ld_core::strokes::StrokeMethod;
+use ld_core::{CellOrder, Order, PlanParams, plan_scene, synthetic};
+
+/// FNV-1a, 64 bits: a digest that is the same on every platform and Rust release.
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+fn plain(params: PlanParams) -> PlanParams {
+    PlanParams {
+        stroke_method: StrokeMethod::Plain,
+        ..params
+    }
+}
+
+/// (plan.mcap, plan.json, painting) digests of one configuration.
+fn digests(params: PlanParams) -> [u64; 3] {
+    let scene = synthetic::scene(120, 90);
+    let p = plan_scene(&scene, &plain(params), &mut |_, _, _| {}).unwrap();
+    [
+        fnv1a(&plan_to_mcap_bytes(&p.plan, &|i| i as u64).unwrap()),
+        fnv1a(&serde_json::to_vec(&p.plan).unwrap()),
+        fnv1a(&p.image.data),
+    ]
+}
+
+#[test]
+fn plain_strokes_are_the_planner_before_fitting_byte_for_byte() {
+    let base = PlanParams {
+        n: 400,
+        k: Some(5),
+        seed: 3,
+        ..PlanParams::default()
+    };
+    let cases = [
+        ("default (layered, tour)", base.clone()),
+        (
+            "layered, raster",
+            PlanParams {
+                cell_order: CellOrder::Raster,
+                ..base.clone()
+            },
+        ),
+        (
+            "interleaved, colours grouped",
+            PlanParams {
+                order: Order::Interleaved,
+                group_colors: true,
+                ..base.clone()
+            },
+        ),
+        ("free colours", PlanParams { k: None, ..base }),
+    ];
+    let got: Vec<(&str, [u64; 3])> = cases
+        .into_iter()
+        .map(|(name, params)| (name, digests(params)))
+        .collect();
+    let expected: [(&str, [u64; 3]); 4] = GOLDEN;
+    assert_eq!(got, expected);
+}
+
+const GOLDEN: [(&str, [u64; 3]); 4] = [
+    (
+        "default (layered, tour)",
+        [
+            9536119040410888152,
+            17028987880941880041,
+            7175248722335303939,
+        ],
+    ),
+    (
+        "layered, raster",
+        [
+            2038244197400680425,
+            10933532225417613994,
+            13608812348102568824,
+        ],
+    ),
+    (
+        "interleaved, colours grouped",
+        [
+            12974883868048264347,
+            15751013649570211752,
+            17106452526159626552,
+        ],
+    ),
+    (
+        "free colours",
+        [
+            17850834768512586724,
+            10714035675239208453,
+            2344154209913030058,
+        ],
+    ),
+];
