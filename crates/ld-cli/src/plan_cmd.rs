@@ -13,6 +13,7 @@ use ld_core::atomic::write_bytes;
 use ld_core::metrics::{mae, ssim};
 use ld_core::plan_io::{write_plan_json, write_plan_mcap};
 use ld_core::plotter::PaperFit;
+use ld_core::strokes::StrokeMethod;
 use ld_core::svg::{SvgLayers, plan_to_svg};
 use ld_core::{CellOrder, ColorSpace, Order, Painting, PlanParams, Scene, Stage, plan_scene};
 
@@ -108,6 +109,16 @@ pub struct ParamArgs {
     /// raster (the paper's row-by-row rule).
     #[arg(long, default_value_t = PlanParams::default().cell_order)]
     pub cell_order: CellOrder,
+    /// Strokes: fitted (each earns its place by lowering the painting error) or plain (the
+    /// paper's: colour sampled at the seed, always kept).
+    #[arg(long, default_value_t = PlanParams::default().stroke_method)]
+    pub stroke_method: StrokeMethod,
+    /// Refinement passes over the fitted strokes (0: none).
+    #[arg(long, default_value_t = PlanParams::default().refine_passes)]
+    pub refine_passes: usize,
+    /// Wall-time cap of refinement in seconds, > 0 (a safety net; the passes bound it first).
+    #[arg(long, default_value_t = PlanParams::default().refine_seconds)]
+    pub refine_seconds: f32,
 }
 
 impl ParamArgs {
@@ -210,6 +221,8 @@ pub fn plan_into(
         "k": params.k,
         "palette_size": plan.meta.palette.len(),
         "order": params.order.name(),
+        "stroke_method": params.stroke_method.name(),
+        "fit": plan.meta.fit,
         "seed": params.seed,
         "predictions": plan.meta.predictions.len(),
         "frames": plan.strokes.last().map_or(0, |s| s.frame + 1),

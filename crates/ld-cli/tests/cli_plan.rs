@@ -79,6 +79,49 @@ fn plan_writes_every_output() {
 }
 
 #[test]
+fn plain_strokes_on_request_and_fitted_ones_by_default() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = scene_file(dir.path(), 90, 70);
+    let run = |name: &str, extra: &[&str]| {
+        let out = dir.path().join(name);
+        let mut args = vec![
+            "plan",
+            "--scene",
+            s(&scene),
+            "-n",
+            "300",
+            "-k",
+            "5",
+            "-o",
+            s(&out),
+            "--json",
+            "--no-gif",
+        ];
+        args.extend(extra);
+        let o = ld_cli(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let summary: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let plan = ld_core::plan_io::read_plan(&out.join("plan.json")).unwrap();
+        (summary, plan)
+    };
+    let (fitted, fitted_plan) = run("fitted", &[]);
+    let (plain, plain_plan) = run("plain", &["--stroke-method", "plain"]);
+    assert_eq!(fitted["stroke_method"], "fitted");
+    assert_eq!(plain["stroke_method"], "plain");
+    assert_eq!(fitted["fit"]["refine"]["passes"], 1);
+    assert!(plain["fit"].is_null() && plain_plan.meta.fit.is_none());
+    assert!(fitted["mae"].as_f64().unwrap() < plain["mae"].as_f64().unwrap());
+    assert_eq!(fitted["palette_size"], 5);
+    assert_eq!(fitted_plan.meta.parameters.refine_passes, 1);
+    let (none, _) = run(
+        "unrefined",
+        &["--refine-passes", "0", "--refine-seconds", "5"],
+    );
+    assert!(none["fit"]["refine"].is_null());
+    assert!(none["mae"].as_f64().unwrap() >= fitted["mae"].as_f64().unwrap());
+}
+
+#[test]
 fn same_inputs_and_seed_give_identical_plans() {
     let dir = tempfile::tempdir().unwrap();
     let scene = scene_file(dir.path(), 90, 70);
@@ -170,6 +213,25 @@ fn bad_input_exits_2_with_one_line_and_no_output() {
         &out,
         "spiral",
     );
+    for (option, expect) in [
+        (["--stroke-method", "fancy"], "fancy"),
+        (
+            ["--refine-seconds", "0"],
+            "invalid parameter refine_seconds",
+        ),
+        (
+            ["--refine-seconds", "-2"],
+            "invalid parameter refine_seconds",
+        ),
+        (
+            ["--refine-passes", "101"],
+            "invalid parameter refine_passes",
+        ),
+    ] {
+        let value = format!("{}={}", option[0], option[1]);
+        let args = ["plan", "--scene", sc, "-n", "10", &value, "-o", o];
+        assert_bad_input(&args, &out, expect);
+    }
     let corrupt = dir.path().join("corrupt.npz");
     std::fs::write(&corrupt, b"PK\x03\x04 truncated").unwrap();
     assert_bad_input(
