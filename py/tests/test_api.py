@@ -373,14 +373,17 @@ def test_same_seed_same_plan_and_orders_permute_the_same_strokes(scene, plan600)
             min(s.tobytes(), np.ascontiguousarray(s[::-1]).tobytes()) for s in p.stroke_points
         )
 
-    layered = stroke_set(plan600)
+    # Before refinement (which works in each order's own drawing order) every order draws the
+    # strokes the layered order grew.
+    unrefined = ldcore.plan(scene, n=600, k=4, seed=3, refine_passes=0)
+    layered = stroke_set(unrefined)
     assert ldcore.ORDERS == ["layered", "interleaved", "random", "scanline", "coarse-to-fine"]
     for order in ldcore.ORDERS[1:]:
-        other = ldcore.plan(scene, n=600, k=4, seed=3, order=order)
+        other = ldcore.plan(scene, n=600, k=4, seed=3, order=order, refine_passes=0)
         assert other.order == order
         assert stroke_set(other) == layered, order
         if order != "interleaved":  # (which may coincide with layered on a one-thing scene)
-            assert not np.array_equal(other.offsets, plan600.offsets), order
+            assert not np.array_equal(other.offsets, unrefined.offsets), order
     r1 = ldcore.plan(scene, n=600, k=4, seed=3, order="random")
     r2 = ldcore.plan(scene, n=600, k=4, seed=4, order="random")
     assert not np.array_equal(r1.offsets, r2.offsets), "the seed drives the random order"
@@ -425,6 +428,11 @@ BAD_PARAMS = [
     ({"grid": 0}, "grid"),
     ({"interleave_layers": -2}, "interleave_layers"),
     ({"color_space": "hsv"}, "color_space"),
+    ({"stroke_method": "fancy"}, "stroke_method"),
+    ({"refine_passes": 101}, "refine_passes"),
+    ({"refine_passes": -1}, "refine_passes"),
+    ({"refine_seconds": 0.0}, "refine_seconds"),
+    ({"refine_seconds": -3.0}, "refine_seconds"),
 ]
 
 
