@@ -380,6 +380,7 @@ mod tests {
                 reference: &s.reference,
                 palette: Some(palette),
                 stroke: StrokeParams::for_tests(2.0, 4.0, 1.0),
+                pen: None,
             },
             superpixels: Superpixels::collect(&s.ws, W * H, &[1]),
             rules: FrameRules {

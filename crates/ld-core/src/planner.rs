@@ -125,6 +125,8 @@ fn refine_and_paint(
         let budget = RefineBudget {
             passes: params.refine_passes,
             time_cap: Duration::from_secs_f32(params.refine_seconds),
+            // Strokes drawn colour by colour keep their pens, so the runs stay as grouped.
+            keep_pens: params.group_colors,
         };
         let ctx = &f.ctx;
         refined = Some(refine(
@@ -229,6 +231,7 @@ pub fn plan_scene(
                 reference: &reference,
                 palette: palette.as_ref(),
                 stroke: sp,
+                pen: None,
             },
             superpixels: Superpixels::collect(&ws, w * h, &counts),
             rules: FrameRules {

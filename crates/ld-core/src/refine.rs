@@ -75,11 +75,14 @@ pub struct RefineSummary {
     pub error_after: u64,
 }
 
-/// How long refinement may run.
+/// How long refinement may run, and what it may change.
 #[derive(Debug, Clone, Copy)]
 pub struct RefineBudget {
     pub passes: usize,
     pub time_cap: Duration,
+    /// Every stroke keeps its palette colour (its pen): only shapes and places change, and
+    /// the palette may still be refit (so the order's colour runs and pen changes stay).
+    pub keep_pens: bool,
 }
 
 /// The final painting as stacks of strokes per pixel.
@@ -418,9 +421,15 @@ pub fn refine(
                 summary.stopped_by_time = true;
                 break 'passes;
             }
-            let Some((change, seed, c)) =
-                best_change(ctx, &layers, superpixels, rules, strokes, pos)
-            else {
+            let Some((change, seed, c)) = best_change(
+                ctx,
+                &layers,
+                superpixels,
+                rules,
+                strokes,
+                pos,
+                budget.keep_pens,
+            ) else {
                 continue;
             };
             let old = std::mem::take(&mut strokes[pos].footprint);
@@ -443,8 +452,9 @@ pub fn refine(
     (summary, palette.filter(|_| refit))
 }
 
-/// The best change to stroke `pos` — recoloured, reshaped at its seed, or replaced from the
-/// worst-painted pixel of its superpixel — with the seed it grows from, if it lowers the error.
+/// The best change to stroke `pos` — recoloured (unless it keeps its pen), reshaped at its
+/// seed, or replaced from the worst-painted pixel of its superpixel — with the seed it grows
+/// from, if it lowers the error.
 fn best_change(
     ctx: &FitContext,
     layers: &Layers,
@@ -452,15 +462,23 @@ fn best_change(
     rules: &FrameRules,
     strokes: &[RefinedStroke],
     pos: usize,
+    keep_pen: bool,
 ) -> Option<(Change, (u32, u32), Candidate)> {
     let (w, h) = (rules.width_px, rules.height_px);
     let s = &strokes[pos];
+    let pen = FitContext {
+        pen: Some((s.palette_index, s.rgb)),
+        ..*ctx
+    };
+    let ctx = if keep_pen { &pen } else { ctx };
     let p32 = pos as u32;
     let removal = layers.removal(&s.footprint, p32);
     let judge = |fp: &Footprint, rgbs: &[[u8; 3]], out: &mut Vec<i64>| {
         layers.additions(p32, fp, rgbs, out);
     };
-    let mut best = recoloured(ctx, layers, s, p32, removal).map(|c| (Change::Recolour, s.seed, c));
+    let mut best = recoloured(ctx, layers, s, p32, removal)
+        .filter(|_| !keep_pen)
+        .map(|c| (Change::Recolour, s.seed, c));
     let mut tried: Vec<Vec<[f32; 2]>> = Vec::new();
     let mut from: Vec<(Change, (u32, u32))> = Vec::new();
     let mut add = |change: Change, seed: (u32, u32), kinds: &[Shape]| {
@@ -662,6 +680,7 @@ mod tests {
             reference: &reference,
             palette: Some(&p),
             stroke: StrokeParams::for_tests(4.0, 24.0, 1.0),
+            pen: None,
         };
         let (ws, seeds) = seeds(40);
         let superpixels = Superpixels::collect(&ws, W * H, &[seeds.len()]);
@@ -680,6 +699,7 @@ mod tests {
         let budget = |passes| RefineBudget {
             passes,
             time_cap: Duration::from_secs(3600),
+            keep_pens: false,
         };
         let mut best = start.clone();
         for passes in 0..3 {
@@ -720,7 +740,8 @@ mod tests {
         let layers = Layers::new(&photo, W, H, &best);
         let mut offered = 0;
         for pos in 0..best.len() {
-            let Some((_, _, c)) = best_change(&ctx, &layers, &superpixels, &rules, &best, pos)
+            let Some((_, _, c)) =
+                best_change(&ctx, &layers, &superpixels, &rules, &best, pos, false)
             else {
                 continue;
             };

@@ -33,6 +33,8 @@ pub struct FitContext<'a> {
     /// The palette strokes snap to; `None` lets each stroke keep its own colour.
     pub palette: Option<&'a Palette>,
     pub stroke: StrokeParams,
+    /// When set, every shape is tried in this colour only (a stroke whose pen is fixed).
+    pub pen: Option<PenColor>,
 }
 
 /// A colour a stroke may take: its palette index (`None` for a free colour) and RGB.
@@ -51,11 +53,15 @@ pub struct Candidate {
 }
 
 /// The colours tried for a footprint: the palette entries nearest to the reference's colour
-/// under it (snapping inside the loop), or that colour itself without a palette.
+/// under it (snapping inside the loop), or that colour itself without a palette, or the
+/// context's fixed pen.
 pub fn footprint_colors(ctx: &FitContext, fp: &Footprint) -> Vec<PenColor> {
     let Some(mean) = mean_color(ctx.reference, fp) else {
         return Vec::new();
     };
+    if let Some(pen) = ctx.pen {
+        return vec![pen];
+    }
     let mean = rgb_u8(mean);
     match ctx.palette {
         Some(p) => p
@@ -283,6 +289,7 @@ mod tests {
             reference: &reference,
             palette: Some(&palette),
             stroke: params(),
+            pen: None,
         };
         let canvas = ErrorCanvas::white(&photo, w, h);
         let best = best_variant(&ctx, &canvas, (20.0, 30.0), &FIRST_SHAPES).unwrap();
@@ -304,6 +311,7 @@ mod tests {
             reference: &reference,
             palette: Some(&palette),
             stroke: params(),
+            pen: None,
         };
         let canvas = ErrorCanvas::white(&photo, w, h);
         // Across the border (half of it in the wrong colour whichever it takes), a dot, and a
@@ -342,6 +350,7 @@ mod tests {
             reference: &reference,
             palette: None,
             stroke: params(),
+            pen: None,
         };
         let canvas = ErrorCanvas::white(&photo, w, h);
         let s = shapes(

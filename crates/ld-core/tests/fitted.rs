@@ -106,6 +106,41 @@ fn refinement_never_raises_the_final_error_and_keeps_every_stroke_in_its_frame()
 }
 
 #[test]
+fn strokes_drawn_colour_by_colour_keep_their_pens_through_refinement() {
+    let scene = synthetic::scene(160, 120);
+    let grouped = |passes| {
+        plan(
+            &scene,
+            &PlanParams {
+                group_colors: true,
+                refine_passes: passes,
+                ..params(400, 4)
+            },
+        )
+    };
+    let (before, after) = (grouped(0), grouped(2));
+    // Where the pen changes (the palette refit may renumber the pens, not regroup them).
+    let changes = |p: &Painting| {
+        let s = &p.plan.strokes;
+        (1..s.len())
+            .filter(|&i| s[i].color != s[i - 1].color)
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(changes(&after), changes(&before), "the same pen changes");
+    assert_eq!(places(&after), places(&before));
+    assert!(mae(&after.image.data, &scene.image) < mae(&before.image.data, &scene.image));
+    let r = after
+        .plan
+        .meta
+        .fit
+        .as_ref()
+        .and_then(|f| f.refine.as_ref())
+        .unwrap();
+    assert_eq!(r.recoloured, 0);
+    assert!(r.reshaped + r.replaced > 0);
+}
+
+#[test]
 fn fitted_strokes_keep_the_papers_predictions_frames_and_order() {
     let scene = synthetic::scene(160, 120);
     let fitted = plan(&scene, &params(600, 4));
