@@ -276,21 +276,27 @@ mod tests {
             .collect()
     }
 
+    const W: usize = 80;
+    const H: usize = 60;
+
+    fn context<'a>(reference: &'a Reference, palette: Option<&'a Palette>) -> FitContext<'a> {
+        FitContext {
+            reference,
+            palette,
+            stroke: params(),
+            pen: None,
+        }
+    }
+
     #[test]
     fn the_best_variant_lowers_the_error_by_exactly_what_it_claims() {
-        let (w, h) = (80, 60);
-        let photo = two_halves(w, h);
+        let (w, h, photo) = (W, H, two_halves(W, H));
         let reference = Reference::new(&photo, w, h, 1.0, 1.0);
         let palette = Palette::from_colors(
             vec![[150, 20, 20], [170, 200, 250], [0, 0, 0]],
             ColorSpace::Lab,
         );
-        let ctx = FitContext {
-            reference: &reference,
-            palette: Some(&palette),
-            stroke: params(),
-            pen: None,
-        };
+        let ctx = context(&reference, Some(&palette));
         let canvas = ErrorCanvas::white(&photo, w, h);
         let best = best_variant(&ctx, &canvas, (20.0, 30.0), &FIRST_SHAPES).unwrap();
         assert_eq!(best.palette_index, Some(0), "the red of the left half");
@@ -303,16 +309,10 @@ mod tests {
 
     #[test]
     fn judging_keeps_the_shape_that_lowers_the_error_most() {
-        let (w, h) = (80, 60);
-        let photo = two_halves(w, h);
+        let (w, h, photo) = (W, H, two_halves(W, H));
         let reference = Reference::new(&photo, w, h, 1.0, 1.0);
         let palette = Palette::from_colors(vec![[150, 20, 20], [170, 200, 250]], ColorSpace::Rgb);
-        let ctx = FitContext {
-            reference: &reference,
-            palette: Some(&palette),
-            stroke: params(),
-            pen: None,
-        };
+        let ctx = context(&reference, Some(&palette));
         let canvas = ErrorCanvas::white(&photo, w, h);
         // Across the border (half of it in the wrong colour whichever it takes), a dot, and a
         // long stroke inside the left half: the last lowers the error most.
@@ -343,15 +343,9 @@ mod tests {
 
     #[test]
     fn shapes_differ_and_include_a_dot() {
-        let (w, h) = (80, 60);
-        let photo = two_halves(w, h);
+        let (w, h, photo) = (W, H, two_halves(W, H));
         let reference = Reference::new(&photo, w, h, 1.0, 1.0);
-        let ctx = FitContext {
-            reference: &reference,
-            palette: None,
-            stroke: params(),
-            pen: None,
-        };
+        let ctx = context(&reference, None);
         let canvas = ErrorCanvas::white(&photo, w, h);
         let s = shapes(
             &ctx,
