@@ -24,6 +24,8 @@ fn base_plan() -> &'static Plan {
         let params = PlanParams {
             n: 24,
             k: Some(3),
+            // the paper's strokes: with fitted ones the arms block each other at clearance 0
+            stroke_method: ld_core::strokes::StrokeMethod::Plain,
             ..PlanParams::default()
         };
         ld_core::plan_scene(&scene, &params, &mut |_, _, _| {})
