@@ -7,7 +7,7 @@ use std::time::Duration;
 use crate::alternatives::Superpixels;
 use crate::color::image_to_lab;
 use crate::error::Result;
-use crate::footprint::{Footprint, paint_in_order};
+use crate::footprint::Footprint;
 use crate::frames::{DepthHistogram, compute_frames};
 use crate::orders::{Order, StrokeKey, permutation};
 use crate::painter::{self, FirstPaintSummary, Fitter, FrameRules, Painter, SeedPlace};
@@ -98,27 +98,23 @@ fn fitted_in_order(
         .collect()
 }
 
-/// Fitted strokes in drawing order after [`refine_and_paint`].
+/// Fitted strokes in drawing order after [`refine_in_order`].
 struct Finished {
-    image: RgbImage,
-    snapshots: Vec<(usize, RgbImage)>,
     /// What refinement did and the palette it refit (`None` when refinement is off).
     refined: Option<(RefineSummary, Option<Palette>)>,
     /// Free colours in order of first use in the refined strokes (no palette).
     free_palette: Vec<[u8; 3]>,
 }
 
-/// Refines fitted strokes in their drawing order (when refinement is on), writes the result
-/// into `strokes` (the same strokes, in the same order), and paints them from their footprints.
-fn refine_and_paint(
+/// Refines fitted strokes in their drawing order (when refinement is on) and writes the
+/// result into `strokes` (the same strokes, in the same order).
+fn refine_in_order(
     f: &Fitter,
     scene: &Scene,
     params: &PlanParams,
     mut drawn: Vec<RefinedStroke>,
     strokes: &mut [Stroke],
-    shot_counts: &[usize],
 ) -> Finished {
-    let (w, h) = (scene.width_px, scene.height_px);
     let mut refined = None;
     let mut free_palette = Vec::new();
     if params.refine_passes > 0 {
@@ -145,11 +141,7 @@ fn refine_and_paint(
                 .unwrap_or_else(|| free_index(&mut free_palette, r.rgb));
         }
     }
-    let layers = drawn.iter().map(|r| (&r.footprint, r.rgb));
-    let (image, snapshots) = paint_in_order(w, h, layers, shot_counts);
     Finished {
-        image,
-        snapshots,
         refined,
         free_palette,
     }
@@ -324,13 +316,17 @@ pub fn plan_scene(
         match &painter {
             Painter::Fitted(f) => {
                 let drawn = fitted_in_order(&fitted, &perm, &strokes, (w, h));
-                let done = refine_and_paint(f, scene, params, drawn, &mut strokes, &shot_counts);
+                let done = refine_in_order(f, scene, params, drawn, &mut strokes);
                 if let Some((summary, refit)) = done.refined {
                     refined = Some(summary);
                     refit_palette = refit;
                     free_palette = done.free_palette;
                 }
-                (done.image, done.snapshots)
+                // The painting is what the plan's strokes render to (a viewer of plan.mcap
+                // sees the same): the footprints refinement composes were measured before the
+                // tour reversed some strokes, which moves a few anti-aliased pixels.
+                let identity: Vec<usize> = (0..strokes.len()).collect();
+                render_in_order(w, h, &strokes, &identity, &shot_counts)?
             }
             Painter::Plain { .. } => {
                 let identity: Vec<usize> = (0..strokes.len()).collect();
