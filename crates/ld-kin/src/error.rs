@@ -163,6 +163,17 @@ pub enum KinError {
         /// Line (1-based) of the offending text, when known.
         line: Option<usize>,
     },
+    /// A collision-shape file of the arm (`shapes/ur5e_shapes.toml` or the file a cell names)
+    /// is missing, not valid TOML, or has a value out of range.
+    #[error("arm shape file {file}: `{key}`: {reason}")]
+    ShapeFile {
+        /// The file.
+        file: String,
+        /// Dotted key, e.g. `link[2].capsule[0].radius`.
+        key: String,
+        /// What is wrong with it.
+        reason: String,
+    },
     /// A value in `cell.toml` is out of its range.
     #[error("cell.toml: `{key}`: {reason}")]
     CellValue {

@@ -34,6 +34,7 @@ pub mod model;
 pub mod path;
 pub mod placement;
 pub mod pose;
+pub mod shapes;
 #[cfg(feature = "synthetic")]
 pub mod synthetic;
 pub mod timing;
@@ -46,4 +47,5 @@ pub use nalgebra;
 pub use path::{JointPath, PathSample, Phase, StrokeRef};
 pub use placement::{ArmPlacement, PerArm, Placement, PxToMm, Side};
 pub use pose::Pose;
+pub use shapes::{ArmShapes, LinkShapes, ShapeCapsule};
 pub use timing::{LimitUse, TimedPath, TimingLimits, time_path};

@@ -13,6 +13,7 @@ use crate::error::{KinError, ReachLimit, Result};
 use crate::ik::{Branch, IkTolerance};
 use crate::model::{JOINTS, Joints, RobotModel};
 use crate::pose::{Pose, check_finite, pose_from_xyz_rpy, rotation_from_z_x, wrap_angle};
+use crate::shapes::ArmShapes;
 
 /// Which arm.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -189,6 +190,8 @@ pub struct ArmPlacement {
     pub branch: Branch,
     /// The arm's cell settings.
     pub config: ArmConfig,
+    /// Its collision shapes, per link (fitted to UR's meshes, [`crate::shapes`]).
+    pub shapes: ArmShapes,
 }
 
 impl ArmPlacement {
@@ -260,6 +263,7 @@ impl Placement {
             Translation3::new(0.0, 0.0, cell.pen.length_mm * 1e-3),
             UnitQuaternion::identity(),
         );
+        let shapes = ArmShapes::ur5e()?;
         let make = |side: Side, config: &ArmConfig| -> Result<ArmPlacement> {
             let model = RobotModel::ur5e(side.prefix())?;
             let world_from_base = pose_from_xyz_rpy(config.base_origin_m, config.base_rpy_rad);
@@ -273,6 +277,7 @@ impl Placement {
                 home: [0.0; JOINTS],
                 branch: Branch::new(false, false, false),
                 config: config.clone(),
+                shapes: shapes.clone(),
             })
         };
         let arms = PerArm::try_from_fn(|side| {

@@ -1,6 +1,6 @@
-//! The collision bodies of one arm: a capsule around each URDF collision cylinder of its
-//! links (the capsule of the same radius around the cylinder's axis segment encloses it), and
-//! one for the pen (tool flange to pen tip, the cell's pen radius), placed in the world by
+//! The collision bodies of one arm: the capsules fitted to UR's collision meshes, per link
+//! (`ld_kin::shapes`, in the URDF link frames; every mesh vertex lies inside them), and one
+//! for the pen (tool flange to pen tip, the cell's pen radius), placed in the world by
 //! forward kinematics.
 
 use ld_kin::{ArmPlacement, Joints, Placement, Pose, Side};
@@ -45,23 +45,21 @@ impl ArmBody {
         let links = arm.model.links();
         let mut parts = Vec::new();
         for (i, link) in links.iter().enumerate() {
-            for (k, shape) in link.collision.iter().enumerate() {
-                let [a, b] = shape.axis_segment_in_link();
-                let name = if link.collision.len() > 1 {
-                    format!(
-                        "{}/{}",
-                        link.name,
-                        shape.name.clone().unwrap_or_else(|| k.to_string())
-                    )
+            let base_name = link.name.trim_start_matches(side.prefix());
+            let Some(shapes) = arm.shapes.link(base_name) else {
+                continue;
+            };
+            for (k, shape) in shapes.capsules.iter().enumerate() {
+                let name = if shapes.capsules.len() > 1 {
+                    format!("{}/{k}", link.name)
                 } else {
                     link.name.clone()
                 };
-                let base_name = link.name.trim_start_matches(side.prefix());
                 parts.push(BodyPart {
                     name,
                     link: i,
-                    a_link: a,
-                    b_link: b,
+                    a_link: shape.a_m,
+                    b_link: shape.b_m,
                     radius_m: shape.radius_m,
                     mounted: base_name == "base_link" || base_name == "shoulder_link",
                     pen: false,
