@@ -12,6 +12,12 @@ use serde::{Deserialize, Serialize};
 use crate::error::{KinError, Result};
 use crate::model::{JOINTS, Joints};
 
+/// The default pen tilt (deg): see [`PenConfig::tilt_deg`].
+pub const DEFAULT_TILT_DEG: f64 = 25.0;
+
+/// The largest pen tilt accepted (deg).
+pub const MAX_TILT_DEG: f64 = 60.0;
+
 /// The whole cell.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -58,6 +64,10 @@ pub struct PenConfig {
     pub radius_mm: f64,
     /// Pen-up height above the paper, mm.
     pub hover_mm: f64,
+    /// Tilt of the pen from the paper normal while drawing and at the rack (0–60°); its
+    /// direction is each arm's `tilt_azimuth_deg`. Default 25°: every wrist housing of the
+    /// real UR5e then sits ≥ 20 mm behind the pen tip (docs/research/collision-fit). deg.
+    pub tilt_deg: f64,
     /// Last part of the descent (and first of the lift) taken at the approach speed, mm.
     pub approach_mm: f64,
 }
@@ -106,6 +116,10 @@ pub struct ArmConfig {
     /// Rotation of the tool's x axis about the paper normal while drawing (from the canvas
     /// x axis), rad.
     pub pen_yaw_rad: f64,
+    /// Direction, in the canvas plane from the canvas x axis, towards which the top of the
+    /// tilted pen leans (default: towards the arm's own base, so the wrist housings sit behind
+    /// the tip, away from the other arm), deg.
+    pub tilt_azimuth_deg: f64,
     /// The pen rack.
     pub rack: RackConfig,
 }
@@ -167,6 +181,7 @@ impl Default for PenConfig {
             length_mm: 120.0,
             radius_mm: 8.0,
             hover_mm: 15.0,
+            tilt_deg: DEFAULT_TILT_DEG,
             approach_mm: 3.0,
         }
     }
@@ -201,9 +216,10 @@ impl ArmConfig {
     /// The built-in left arm: left of the canvas, rack in front on its outer side.
     pub fn default_left() -> Self {
         Self {
-            base_origin_m: [-0.42, 0.0, 0.0],
+            base_origin_m: [-0.52, 0.0, 0.0],
             base_rpy_rad: [0.0, 0.0, 0.0],
             pen_yaw_rad: 0.0,
+            tilt_azimuth_deg: 180.0,
             rack: RackConfig {
                 origin_m: [-0.60, -0.40, 0.0],
                 rpy_rad: [0.0, 0.0, 0.0],
@@ -217,9 +233,10 @@ impl ArmConfig {
     /// The built-in right arm: the left arm mirrored in the canvas's middle plane.
     pub fn default_right() -> Self {
         Self {
-            base_origin_m: [0.42, 0.0, 0.0],
+            base_origin_m: [0.52, 0.0, 0.0],
             base_rpy_rad: [0.0, 0.0, std::f64::consts::PI],
             pen_yaw_rad: 0.0,
+            tilt_azimuth_deg: 0.0,
             rack: RackConfig {
                 origin_m: [0.60, -0.40, 0.0],
                 rpy_rad: [0.0, 0.0, std::f64::consts::PI],
@@ -255,6 +272,7 @@ struct RawArm {
     base_origin_m: Option<[f64; 3]>,
     base_rpy_rad: Option<[f64; 3]>,
     pen_yaw_rad: Option<f64>,
+    tilt_azimuth_deg: Option<f64>,
     rack: Option<RawRack>,
 }
 
@@ -275,6 +293,7 @@ impl RawArm {
             base_origin_m: self.base_origin_m.unwrap_or(d.base_origin_m),
             base_rpy_rad: self.base_rpy_rad.unwrap_or(d.base_rpy_rad),
             pen_yaw_rad: self.pen_yaw_rad.unwrap_or(d.pen_yaw_rad),
+            tilt_azimuth_deg: self.tilt_azimuth_deg.unwrap_or(d.tilt_azimuth_deg),
             rack: RackConfig {
                 origin_m: r.origin_m.unwrap_or(d.rack.origin_m),
                 rpy_rad: r.rpy_rad.unwrap_or(d.rack.rpy_rad),
@@ -360,6 +379,12 @@ impl Cell {
         positive("pen.radius_mm", p.radius_mm)?;
         positive("pen.hover_mm", p.hover_mm)?;
         positive("pen.approach_mm", p.approach_mm)?;
+        if !(p.tilt_deg.is_finite() && (0.0..=MAX_TILT_DEG).contains(&p.tilt_deg)) {
+            return Err(value_err(
+                "pen.tilt_deg",
+                format!("{} is outside 0–{MAX_TILT_DEG}°", p.tilt_deg),
+            ));
+        }
         if p.approach_mm > p.hover_mm {
             return Err(value_err(
                 "pen.approach_mm",
@@ -398,6 +423,12 @@ impl Cell {
             if !a.pen_yaw_rad.is_finite() {
                 return Err(value_err(
                     &format!("arms.{side}.pen_yaw_rad"),
+                    "must be finite".into(),
+                ));
+            }
+            if !a.tilt_azimuth_deg.is_finite() {
+                return Err(value_err(
+                    &format!("arms.{side}.tilt_azimuth_deg"),
                     "must be finite".into(),
                 ));
             }
@@ -458,6 +489,22 @@ fn finite3(key: &str, v: &[f64; 3]) -> Result<()> {
 #[allow(clippy::unwrap_used, clippy::expect_used)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn pen_tilt_outside_0_to_60_degrees_names_the_key() {
+        for bad in ["-1.0", "60.5", "nan"] {
+            let e = Cell::from_toml_str(&format!("[pen]\ntilt_deg = {bad}\n")).unwrap_err();
+            assert!(e.to_string().contains("`pen.tilt_deg`"), "{bad}: {e}");
+        }
+        for ok in ["0.0", "60.0"] {
+            Cell::from_toml_str(&format!("[pen]\ntilt_deg = {ok}\n")).unwrap();
+        }
+        let e = Cell::from_toml_str("[arms.right]\ntilt_azimuth_deg = inf\n").unwrap_err();
+        assert!(
+            e.to_string().contains("`arms.right.tilt_azimuth_deg`"),
+            "{e}"
+        );
+    }
 
     #[test]
     fn empty_file_is_the_default() {

@@ -506,7 +506,7 @@ mod tests {
     }
 
     #[test]
-    fn stroke_path_follows_the_stroke_with_pen_normal() {
+    fn stroke_path_follows_the_stroke_with_the_tilted_pen() {
         let p = placement();
         let side = Side::Left;
         let pts = arc(120.0, 250.0, 60.0, 25);
@@ -519,8 +519,14 @@ mod tests {
             let tip = arm.world_from_tip(&s.q);
             let rec = Vector3::from(s.tip_world_m);
             assert!((tip.translation.vector - rec).norm() < 1e-9);
+            // the pen axis is the drawing one: tilted 25° off the normal, its top leaning
+            // towards the left arm's own base (-x), so tool z (flange to tip) leans +x
             let z = tip.rotation * Vector3::z();
-            assert!((z + Vector3::z()).norm() < 1e-9);
+            assert!((z - p.drawing_rotation(side) * Vector3::z()).norm() < 1e-9);
+            assert!(
+                (z.z + 25f64.to_radians().cos()).abs() < 1e-9 && z.x > 0.4,
+                "{z:?}"
+            );
             assert!(arm.model.limits().contains(&s.q, 0.0));
         }
         assert!(path.max_step_rad() <= p.cell().motion.max_joint_step_rad);
@@ -604,6 +610,7 @@ mod tests {
         cell.canvas.width_mm = 800.0;
         cell.canvas.origin_m = [-0.40, -0.10, 0.0];
         cell.canvas.half_overlap_mm = 0.0;
+        cell.pen.tilt_deg = 0.0;
         cell.arms.left.base_origin_m = [-0.65, 0.0, 0.0];
         cell.arms.right.base_origin_m = [0.65, 0.0, 0.0];
         let p = Placement::new(&cell).unwrap();

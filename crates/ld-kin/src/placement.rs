@@ -362,21 +362,38 @@ impl Placement {
         }
     }
 
-    /// Pen-tip orientation while drawing for `side`: tool z into the paper, tool x at the
-    /// arm's pen yaw from the canvas x axis.
+    /// The tilt of `side`'s pen as a world rotation: about the horizontal axis (in the
+    /// canvas plane) normal to the tilt direction, by `pen.tilt_deg`, so that a pen normal to
+    /// the paper ends with its top leaning towards `tilt_azimuth_deg`.
+    pub fn world_tilt(&self, side: Side) -> UnitQuaternion<f64> {
+        let az = self.arm(side).config.tilt_azimuth_deg.to_radians();
+        let r = self.world_from_canvas.rotation;
+        let up = r * Vector3::z();
+        let toward = r * Vector3::new(az.cos(), az.sin(), 0.0);
+        let axis = nalgebra::Unit::new_normalize(up.cross(&toward));
+        UnitQuaternion::from_axis_angle(&axis, self.cell.pen.tilt_deg.to_radians())
+    }
+
+    /// Pen-tip orientation while drawing for `side`: tool x at the arm's pen yaw from the
+    /// canvas x axis, tool z into the paper, then tilted by [`Self::world_tilt`] (tool z points
+    /// from the flange to the tip, so the pen's top leans towards the tilt direction).
     pub fn drawing_rotation(&self, side: Side) -> UnitQuaternion<f64> {
         let yaw = self.arm(side).config.pen_yaw_rad;
         let r = self.world_from_canvas.rotation;
         let z = -(r * Vector3::z());
         let x = r * Vector3::new(yaw.cos(), yaw.sin(), 0.0);
-        rotation_from_z_x(z, x)
+        self.world_tilt(side) * rotation_from_z_x(z, x)
     }
 
-    /// `world_from_tip` for the pen of `side` at a canvas-mm point, `height_mm` above the
-    /// paper, normal to it.
+    /// `world_from_tip` for the pen of `side` touching the canvas-mm point `p_mm`, drawn back
+    /// along its (tilted) axis until the tip is `height_mm` above the paper: hover and
+    /// approach run along the tool axis, and at height 0 the tip is on `p_mm`.
     pub fn world_from_tip_on_canvas(&self, side: Side, p_mm: [f64; 2], height_mm: f64) -> Pose {
-        let p = self.world_from_canvas_mm(p_mm, height_mm);
-        Pose::from_parts(Translation3::from(p.coords), self.drawing_rotation(side))
+        let rotation = self.drawing_rotation(side);
+        let touch = self.world_from_canvas_mm(p_mm, 0.0);
+        let along_m = height_mm * 1e-3 / self.cell.pen.tilt_deg.to_radians().cos();
+        let p = touch - rotation * Vector3::z() * along_m;
+        Pose::from_parts(Translation3::from(p.coords), rotation)
     }
 
     /// Pose of rack slot `color` of `side` in the world (z up out of the slot; the docked
@@ -394,8 +411,11 @@ impl Placement {
         Ok(world_from_rack * Translation3::new(color as f64 * rack.pitch_mm * 1e-3, 0.0, 0.0))
     }
 
-    /// `world_from_tip` with the pen of `side` held vertically in slot `color`, `height_mm`
-    /// above its docked position, turned about its axis to the drawing yaw.
+    /// `world_from_tip` with the pen of `side` held in slot `color`, `height_mm` back along
+    /// its axis from its docked position. The slots are tilted like the pen on the paper
+    /// (the rack's z axis turned by [`Self::world_tilt`]), so the wrist keeps one orientation
+    /// between rack and paper and the housings stay on the arm's own side there too; the pen
+    /// is turned about its axis to the drawing yaw.
     pub fn world_from_tip_at_rack(&self, side: Side, color: usize, height_mm: f64) -> Result<Pose> {
         let slot = self.world_from_rack_slot(side, color)?;
         let z = -(slot.rotation * Vector3::z());
@@ -409,11 +429,9 @@ impl Placement {
             let yaw = self.arm(side).config.pen_yaw_rad;
             slot.rotation * Vector3::new(yaw.cos(), yaw.sin(), 0.0)
         };
-        let p = slot * Point3::new(0.0, 0.0, height_mm * 1e-3);
-        Ok(Pose::from_parts(
-            Translation3::from(p.coords),
-            rotation_from_z_x(z, x),
-        ))
+        let rotation = self.world_tilt(side) * rotation_from_z_x(z, x);
+        let p = slot * Point3::origin() - rotation * Vector3::z() * (height_mm * 1e-3);
+        Ok(Pose::from_parts(Translation3::from(p.coords), rotation))
     }
 
     /// The joint state putting the pen of `side` at `world_from_tip`, on the arm's branch,
@@ -640,10 +658,16 @@ mod tests {
         let p = Placement::default_cell().unwrap();
         for side in Side::BOTH {
             let arm = p.arm(side);
-            // home: pen at hover above the middle of its half, pointing down
+            // home: pen at hover above the middle of its half, pointing down, tilted 25° with
+            // its top towards the arm's own base
             let tip = arm.world_from_tip(&arm.home);
             let down = tip.rotation * Vector3::z();
-            assert!((down - Vector3::new(0.0, 0.0, -1.0)).norm() < 1e-9);
+            let (s, c) = 25f64.to_radians().sin_cos();
+            let towards_other = match side {
+                Side::Left => 1.0,
+                Side::Right => -1.0,
+            };
+            assert!((down - Vector3::new(towards_other * s, 0.0, -c)).norm() < 1e-9);
             assert!((tip.translation.vector.z - 0.015).abs() < 1e-9);
             // elbow up: the elbow (forearm link origin) above the shoulder
             let links = arm.world_link_poses(&arm.home);

@@ -35,7 +35,9 @@ fn both_arms_draw_a_synthetic_plan_within_limits() {
                     let tip = arm.world_from_tip(&s.q);
                     assert!(tip.translation.vector.z.abs() < 1e-9);
                     let z = tip.rotation * nalgebra::Vector3::z();
-                    assert!((z.z + 1.0).abs() < 1e-9);
+                    // the cell's tilt, off the paper normal
+                    let tilt = placement.cell().pen.tilt_deg.to_radians();
+                    assert!((z.z + tilt.cos()).abs() < 1e-9, "{z:?}");
                     drawn += 1;
                 }
             }

@@ -552,7 +552,9 @@ mod tests {
         let arms = PerArm::from_fn(|side| {
             let park = park_state(p, side).unwrap();
             let then = meet_mm.map_or(park, |mm| {
-                let pose = p.world_from_tip_on_canvas(side, mm, 30.0);
+                // both tips at one point (hover along the tilted pens would part them)
+                let mut pose = p.world_from_tip_on_canvas(side, mm, 0.0);
+                pose.translation.vector.z += 0.03;
                 p.ik_tip(side, &pose, &p.arm(side).home).unwrap()
             });
             ArmTimeline {

@@ -215,12 +215,12 @@ fn raising_the_margin_until_a_violation_is_reported() {
 #[test]
 fn verification_serialises_strokes_when_the_scheduler_lets_the_arms_too_close() {
     // a scheduler that ignores the arms' sizes (no clearance) against a verification margin
-    // well past it (the fitted shapes are slim enough that the cell's own margin may hold)
+    // well past it (with the slim fitted shapes and tilted pens the cell's own margin holds)
     let plan = base_plan();
     let p = placement();
     let mut params = RunParams::for_placement(p);
     params.sched.clearance_mm = 0.0;
-    params.verify.arm_margin_mm = 150.0;
+    params.verify.arm_margin_mm = 100.0;
     params.max_rounds = 6;
     params.single_arm = false;
     match ld_sched::run(plan, p, &params) {
