@@ -122,32 +122,15 @@ print("wrote", sorted(p.name for p in OUT.iterdir()))
 #
 # `ldcore.schedule(plan, cell)` assigns each stroke to the canvas half that holds most of it,
 # runs both UR5e arms concurrently in plan order with pen changes at their own racks, and
-# verifies the whole timeline (exact capsule distances every 10 ms). Two arms need room: this
-# is the demo cell (`crates/ld-sched/cells/wide.toml`), a 560 mm canvas between two facing
-# arms with the pen racks along its edges. On the small built-in cell one arm alone is faster,
-# and `arms="auto"` (the default) would draw with one. The racks hold 8 pens, so this plan uses
-# 4 colours, grouped by colour inside each depth frame to keep pen changes few.
+# verifies the whole timeline (exact distances between the arms' collision shapes, fitted to
+# Universal Robots' meshes, every 10 ms). The built-in cell is the paper's setup: a
+# 160 x 200 mm sheet between two facing arms, each pen tilted 25 degrees with its top towards
+# its own base so that the wrist housings stay behind the tip. The racks hold 8 pens, so this
+# plan uses 4 colours, grouped by colour inside each depth frame to keep pen changes few.
 
 # %%
-DEMO_CELL = """
-[canvas]
-width_mm = 560.0
-height_mm = 560.0
-origin_m = [-0.28, -0.28, 0.0]
-[arms.left]
-base_origin_m = [-0.62, 0.0, 0.0]
-[arms.left.rack]
-origin_m = [-0.36, -0.105, 0.0]
-rpy_rad = [0.0, 0.0, 1.5707963267948966]
-[arms.right]
-base_origin_m = [0.62, 0.0, 0.0]
-[arms.right.rack]
-origin_m = [0.36, 0.105, 0.0]
-rpy_rad = [0.0, 0.0, -1.5707963267948966]
-"""
-cell = ldcore.Cell.from_toml(DEMO_CELL)
 plan4 = ldcore.plan(scene, n=300, k=4, group_colors=True)
-sched = ldcore.schedule(plan4, cell)
+sched = ldcore.schedule(plan4)
 s = sched.summary
 one_arm = s["single_arm_makespan_s"]
 print(f"{s['arms']} arms: makespan {s['makespan_s'] / 60:.1f} min", end=" ")

@@ -183,6 +183,11 @@ fn kin_class(
             kwargs.set_item("path", path.map(|p| p.display().to_string()))?;
             "CellError"
         }
+        KinError::ShapeFile { file, key, .. } => {
+            kwargs.set_item("key", key)?;
+            kwargs.set_item("path", file)?;
+            "CellError"
+        }
         KinError::NoRackSlot { arm, .. } => {
             kwargs.set_item("key", format!("arms.{arm}.rack.slots"))?;
             kwargs.set_item("path", path.map(|p| p.display().to_string()))?;
