@@ -10,7 +10,8 @@ use std::path::PathBuf;
 
 use ld_core::atomic::write_bytes;
 use ld_kin::{JOINTS, Placement, Side};
-use ld_sched::timeline::{Activity, ArmTimeline as ArmSegments, RackStep, SampleTimes};
+use ld_sched::program::activity_name;
+use ld_sched::timeline::{Activity, ArmTimeline as ArmSegments, SampleTimes};
 use ld_sched::trace::{TraceParams, run_mcap_bytes};
 use ld_sched::urscript::SyncTarget;
 use ld_sched::{Run, RunOverrides, RunParams};
@@ -44,22 +45,6 @@ fn parse_side(side: &str) -> PyResult<Side> {
         _ => Err(PyValueError::new_err(format!(
             "side must be 'left' or 'right', got {side:?}"
         ))),
-    }
-}
-
-fn activity_name(a: &Activity) -> &'static str {
-    match a {
-        Activity::Wait => "wait",
-        Activity::Rack { step, .. } => match step {
-            RackStep::ToSlot => "rack_to_slot",
-            RackStep::Place => "rack_place",
-            RackStep::Pick => "rack_pick",
-            RackStep::Lift => "rack_lift",
-        },
-        Activity::Travel { .. } => "travel",
-        Activity::Stroke { .. } => "stroke",
-        Activity::Retreat => "retreat",
-        Activity::Home => "home",
     }
 }
 
@@ -482,6 +467,35 @@ impl Schedule {
             side,
             &target,
         ))
+    }
+
+    /// One arm's program for a PC-side executor (`ldcore.cell`): a dict with `side`, `tcp`,
+    /// `start_q`, `start_pose` (pen tip in the base frame, our forward kinematics), `windows`,
+    /// `end_s` and `steps`, a list of dicts keyed by `kind` (`movej`, `movel`, `grip`,
+    /// `payload`, `done`, `wait`); see `ld_sched::program`. Pen-down polylines are simplified
+    /// to `tolerance_mm` (default 0.1).
+    #[pyo3(signature = (side, tolerance_mm=None))]
+    fn program<'py>(
+        &self,
+        py: Python<'py>,
+        side: &str,
+        tolerance_mm: Option<f64>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let side = parse_side(side)?;
+        let mut params = ld_sched::ProgramParams::default();
+        if let Some(t) = tolerance_mm {
+            if !(t.is_finite() && t > 0.0) {
+                return Err(sched_param(
+                    "tolerance_mm",
+                    format!("must be a finite number > 0 (got {t})"),
+                ));
+            }
+            params.tolerance_mm = t;
+        }
+        let timeline = &self.run.schedule.timeline;
+        let placement = &self.placement;
+        let prog = py.detach(|| ld_sched::arm_program(placement, timeline, side, &params));
+        Ok(pythonize::pythonize(py, &prog)?)
     }
 
     /// Number of strokes scheduled.

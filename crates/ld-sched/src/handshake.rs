@@ -46,6 +46,9 @@ pub struct SyncPoint {
     pub zone: usize,
     /// Windows of the other arm that must be finished first.
     pub need: usize,
+    /// The other arm waits for this count: the arm must have stopped (no blend) and report
+    /// it before going on.
+    pub report: bool,
 }
 
 /// Tolerance on planned times (s).
@@ -108,6 +111,7 @@ pub fn sync_points(timeline: &Timeline) -> PerArm<Vec<SyncPoint>> {
                     segment: win.segment,
                     zone: win.zone,
                     need: n,
+                    report: awaited[i],
                 });
                 last_need = last_need.max(n);
             }
@@ -119,6 +123,7 @@ pub fn sync_points(timeline: &Timeline) -> PerArm<Vec<SyncPoint>> {
                 segment: timeline.arm(side).segments.len(),
                 zone: 0,
                 need: last_need,
+                report: true,
             });
         }
         out
@@ -175,6 +180,15 @@ mod tests {
         assert_eq!(
             r.iter().map(|p| (p.window, p.need)).collect::<Vec<_>>(),
             vec![(1, 1), (2, 1)]
+        );
+        // which of them the other arm waits for
+        assert_eq!(
+            l.iter().map(|p| p.report).collect::<Vec<_>>(),
+            vec![true, false]
+        );
+        assert_eq!(
+            r.iter().map(|p| p.report).collect::<Vec<_>>(),
+            vec![false, true]
         );
     }
 }

@@ -35,6 +35,7 @@ pub mod capsules;
 pub mod error;
 pub mod handshake;
 pub mod moves;
+pub mod program;
 pub mod run;
 pub mod scheduler;
 pub mod summary;
@@ -48,6 +49,7 @@ pub mod zones;
 
 pub use error::{Result, SchedError};
 pub use ld_kin::PerArm;
+pub use program::{ArmProgram, ProgramParams, Step, arm_program};
 pub use run::{Arms, Run, RunOverrides, RunParams, SingleArm, run};
 pub use scheduler::{SchedParams, Schedule, StrokeTime, schedule};
 pub use summary::Summary;
