@@ -1,0 +1,154 @@
+"""``python -m ldcore.cell run RUN_DIR (--simulate | --left IP --right IP)``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from ldcore.cell.controller import Controller
+from ldcore.cell.executor import (
+    ARMS,
+    STATE_FILE,
+    ArmState,
+    CheckFailed,
+    Executor,
+    check_controllers,
+)
+from ldcore.cell.sim import SimController
+
+
+class BadInput(Exception):
+    """Exit code 2, one line."""
+
+
+def load_programs(run_dir: Path, cell_path: Path | None) -> tuple[dict[str, Any], Any]:
+    """The plan in ``run_dir`` scheduled on the cell (``cell_path`` or the built-in one), as
+    both arms' programs; refuses when the run folder's summary says another schedule."""
+    import ldcore
+
+    plan_file = next(
+        (run_dir / n for n in ("plan.mcap", "plan.json") if (run_dir / n).exists()), None
+    )
+    if plan_file is None:
+        raise BadInput(f"{run_dir}: no plan.mcap or plan.json (make it with ld-cli run)")
+    plan = ldcore.Plan.from_file(plan_file)
+    cell = ldcore.Cell.from_file(cell_path) if cell_path is not None else ldcore.Cell.default()
+    sched = ldcore.schedule(plan, cell)
+    summary_file = run_dir / "run_summary.json"
+    if summary_file.exists():
+        want = json.loads(summary_file.read_text()).get("makespan_s")
+        if want is not None and abs(float(want) - sched.makespan_s) > 1e-6:
+            raise BadInput(
+                f"{summary_file} says makespan {want:.3f} s, this schedule "
+                f"{sched.makespan_s:.3f} s: give the cell the run was made with (--cell)"
+            )
+    return {side: sched.program(side) for side in ARMS}, sched
+
+
+def progress_printer(programs: dict[str, Any], interactive: bool) -> Any:
+    totals = {s: len(programs[s]["steps"]) for s in ARMS}
+    last = [0.0]
+
+    def show(state: dict[str, ArmState]) -> None:
+        now = time.monotonic()
+        if not interactive or now - last[0] < 0.2:
+            return
+        last[0] = now
+        parts = []
+        for s in ARMS:
+            frac = state[s].step / max(totals[s], 1)
+            bar = "#" * int(frac * 20)
+            parts.append(f"{s} [{bar:<20}] {state[s].step}/{totals[s]}")
+        print("\r" + "  ".join(parts), end="", file=sys.stderr, flush=True)
+
+    return show
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m ldcore.cell")
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    run = sub.add_parser("run", help="draw a run folder's plan on the cell")
+    run.add_argument("run_dir", type=Path)
+    run.add_argument("--cell", type=Path, help="cell.toml the run was made with (default built-in)")
+    run.add_argument("--simulate", action="store_true", help="simulated controllers")
+    run.add_argument("--time-scale", type=float, default=10.0, help="simulation speed-up")
+    run.add_argument("--seed", type=int, default=0, help="simulated speed changes")
+    run.add_argument("--left", help="left controller IP (ur-rtde)")
+    run.add_argument("--right", help="right controller IP (ur-rtde)")
+    run.add_argument("--json", action="store_true", help="print the summary as JSON")
+    args = ap.parse_args(argv)
+    try:
+        if args.simulate == bool(args.left or args.right) or (
+            not args.simulate and not (args.left and args.right)
+        ):
+            raise BadInput("give --simulate, or both --left IP and --right IP")
+        if not args.run_dir.is_dir():
+            raise BadInput(f"{args.run_dir}: not a folder")
+        programs, _ = load_programs(args.run_dir, args.cell)
+        controllers: dict[str, Controller]
+        if args.simulate:
+            controllers = {
+                s: SimController(s, time_scale=args.time_scale, seed=args.seed + i)
+                for i, s in enumerate(ARMS)
+            }
+        else:
+            from ldcore.cell.ur import UrController
+
+            controllers = {
+                "left": UrController("left", args.left),
+                "right": UrController("right", args.right),
+            }
+        check = check_controllers(programs, controllers)
+        for s in ARMS:
+            c = check[s]
+            print(
+                f"{s}: {c['model']} {c['firmware']}, FK of the start {c['fk_difference_mm']:.3f} mm"
+                " from ours",
+                file=sys.stderr,
+            )
+        ex = Executor(
+            programs,
+            controllers,
+            args.run_dir,
+            progress=progress_printer(programs, sys.stderr.isatty()),
+        )
+        out = ex.run()
+    except (BadInput, CheckFailed) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    if sys.stderr.isatty():
+        print(file=sys.stderr)
+    summary = {
+        "finished": out.finished,
+        "fault": out.fault,
+        "state": {s: out.state[s].to_dict() for s in ARMS},
+        "steps": {s: len(programs[s]["steps"]) for s in ARMS},
+        "largest_idle_gap_s": out.largest_idle_gap_s,
+        "wall_s": out.wall_s,
+        "cpu_s": out.cpu_s,
+        "state_file": str(args.run_dir / STATE_FILE),
+    }
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        status = "finished" if out.finished else f"stopped: {out.fault}"
+        print(
+            f"{status}; steps left {out.state['left'].step}/{summary['steps']['left']}, right "
+            f"{out.state['right'].step}/{summary['steps']['right']}; wall {out.wall_s:.1f} s, "
+            f"CPU {out.cpu_s:.1f} s; largest idle gap "
+            f"{max(out.largest_idle_gap_s.values()) * 1e3:.1f} ms (controller clock)",
+        )
+        if not out.finished:
+            print(
+                "clear the stop on the pendant, then run the same command to resume",
+                file=sys.stderr,
+            )
+    return 0 if out.finished else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,193 @@
+"""ldcore.cell: the executor drives two simulated controllers through both arms' programs at
+random speeds, keeps apart what the plan kept apart, resumes after a protective stop, a lost
+connection and a killed executor with every stroke drawn exactly once, and refuses a
+controller whose forward kinematics disagrees with ours."""
+
+from __future__ import annotations
+
+import json
+import random
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import ldcore
+import pytest
+from ldcore.cell import (
+    CheckFailed,
+    Executor,
+    Faults,
+    Outcome,
+    SimController,
+    check_controllers,
+)
+from ldcore.cell.executor import ARMS, STATE_FILE
+from support.scenes import astronaut_plan
+
+SCALE = 400.0  # simulated seconds per real second
+
+
+@pytest.fixture(scope="module")
+def plan() -> ldcore.Plan:
+    return astronaut_plan(8, n=24, k=3, seed=1)
+
+
+@pytest.fixture(scope="module")
+def programs(plan: ldcore.Plan) -> dict[str, Any]:
+    sched = ldcore.schedule(plan)
+    return {side: sched.program(side) for side in ARMS}
+
+
+def pair(seed: int, **faults: Faults) -> dict[str, SimController]:
+    return {
+        side: SimController(
+            side, time_scale=SCALE, seed=seed * 2 + i, faults=faults.get(side, Faults())
+        )
+        for i, side in enumerate(ARMS)
+    }
+
+
+def draws(programs: dict[str, Any], sims: dict[str, SimController]) -> dict[int, list[int]]:
+    """Per stroke: how often each of its pen-down moves (a stroke is cut where a window
+    starts) was completed, from the controllers' logs."""
+    counts: dict[int, list[int]] = {}
+    for side in ARMS:
+        done = [m.targets for m in sims[side].log if m.completed and m.kind == "movel"]
+        for s in programs[side]["steps"]:
+            if s["kind"] == "movel" and s["phase"] == "draw":
+                key = tuple(tuple(float(x) for x in p) for p in s["poses"])
+                counts.setdefault(s["stroke"], []).append(done.count(key))
+    return counts
+
+
+def drawn_once(counts: dict[int, list[int]]) -> bool:
+    return sorted(counts) == list(range(24)) and all(set(c) == {1} for c in counts.values())
+
+
+def run(programs: dict[str, Any], sims: dict[str, SimController], tmp: Path, **kw: Any) -> Outcome:
+    check_controllers(programs, sims)
+    return Executor(programs, sims, tmp, **kw).run()
+
+
+def overlaps(out: Outcome) -> list[str]:
+    """Stretches of the two arms that ran together in real time but were kept apart in the
+    plan (one ends, planned, before the other starts)."""
+    bad = []
+    eps = 1e-6
+    for pl0, pl1, r0, r1 in out.groups["left"]:
+        for pr0, pr1, s0, s1 in out.groups["right"]:
+            real = r0 < s1 - 1e-3 and s0 < r1 - 1e-3
+            planned = pl0 < pr1 - eps and pr0 < pl1 - eps
+            if real and not planned:
+                bad.append(f"left {pl0:.2f}-{pl1:.2f} s with right {pr0:.2f}-{pr1:.2f} s")
+    return bad
+
+
+def test_programs_draw_every_stroke_once(plan: ldcore.Plan, programs: dict[str, Any]) -> None:
+    # each stroke's pen-down moves come one after the other, on one arm
+    runs = []
+    for side in ARMS:
+        last = None
+        for s in programs[side]["steps"]:
+            if s["kind"] == "movel" and s["phase"] == "draw" and s["stroke"] != last:
+                runs.append(s["stroke"])
+                last = s["stroke"]
+    assert sorted(runs) == list(range(len(plan)))
+    for side in ARMS:
+        kinds = {s["kind"] for s in programs[side]["steps"]}
+        assert {"movej", "movel", "grip", "payload"} <= kinds
+    # the two arms wait on each other somewhere, or this plan tests nothing
+    assert any(s["kind"] == "wait" for side in ARMS for s in programs[side]["steps"])
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_random_speeds_keep_apart_what_the_plan_kept_apart(
+    programs: dict[str, Any], tmp_path: Path, seed: int
+) -> None:
+    slow = {"left": Faults(slow=3.0)} if seed == 3 else {}
+    sims = pair(seed, **slow)
+    out = run(programs, sims, tmp_path)
+    assert out.finished, out.fault
+    assert overlaps(out) == []
+    assert drawn_once(draws(programs, sims))
+    state = json.loads((tmp_path / STATE_FILE).read_text())
+    assert state["finished"] is True
+
+
+def test_without_the_waits_the_arms_run_together(programs: dict[str, Any], tmp_path: Path) -> None:
+    # the check above can fail: drop the waits and a slow left arm is overtaken
+    free = {
+        side: {**p, "steps": [s for s in p["steps"] if s["kind"] != "wait"]}
+        for side, p in programs.items()
+    }
+    out = run(free, pair(5, left=Faults(slow=3.0)), tmp_path)
+    assert out.finished
+    assert overlaps(out) != []
+
+
+@pytest.mark.parametrize("seed", [11, 12, 13, 14])
+def test_protective_stop_then_resume_draws_every_stroke_once(
+    programs: dict[str, Any], tmp_path: Path, seed: int
+) -> None:
+    rng = random.Random(seed)
+    side = rng.choice(ARMS)
+    motions = sum(1 for s in programs[side]["steps"] if s["kind"] in ("movej", "movel"))
+    at = rng.randrange(1, motions)
+    kind = "disconnect_at" if seed == 14 else "protective_stop_at"
+    sims = pair(seed, **{side: Faults(**{kind: at})})
+    first = run(programs, sims, tmp_path)
+    assert not first.finished
+    assert first.fault is not None
+    assert side in first.fault
+    assert not json.loads((tmp_path / STATE_FILE).read_text())["finished"]
+    # the operator clears the stop; the same command again resumes from the state file
+    sims[side].clear_stop()
+    second = run(programs, sims, tmp_path)
+    assert second.finished, second.fault
+    assert overlaps(second) == []
+    counts = draws(programs, sims)
+    assert drawn_once(counts), counts
+
+
+def test_killed_executor_resumes_from_its_state_file(
+    programs: dict[str, Any], tmp_path: Path
+) -> None:
+    sims = pair(21)
+    total = sum(len(p["steps"]) for p in programs.values())
+    first = run(programs, sims, tmp_path, kill_after_steps=total // 2)
+    assert not first.finished
+    saved = json.loads((tmp_path / STATE_FILE).read_text())
+    assert 0 < saved["arms"]["left"]["step"] + saved["arms"]["right"]["step"] < total
+    # a new executor (a new process in real life) reads the state and goes on
+    second = run(programs, sims, tmp_path)
+    assert second.finished, second.fault
+    assert drawn_once(draws(programs, sims))
+
+
+def test_state_of_another_plan_is_refused(programs: dict[str, Any], tmp_path: Path) -> None:
+    (tmp_path / STATE_FILE).write_text(json.dumps({"program_hash": "x", "arms": {}}))
+    with pytest.raises(CheckFailed, match="another plan"):
+        Executor(programs, pair(0), tmp_path)
+
+
+def test_check_refuses_a_controller_whose_kinematics_differ(programs: dict[str, Any]) -> None:
+    sims = pair(0)
+    report = check_controllers(programs, sims)
+    assert report["left"]["fk_difference_mm"] < 0.01  # nominal DH agrees with our model
+    sims["right"].calibration_offset_m = (0.0, 0.0012, 0.0)
+    with pytest.raises(CheckFailed, match=r"right: .* 1\.20 mm apart"):
+        check_controllers(programs, sims)
+
+
+def test_cli_simulate_draws_a_run_folder(plan: ldcore.Plan, tmp_path: Path) -> None:
+    plan.to_mcap(tmp_path / "plan.mcap")
+    cmd = [sys.executable, "-m", "ldcore.cell", "run", str(tmp_path), "--simulate"]
+    res = subprocess.run([*cmd, "--time-scale", "400", "--json"], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    summary = json.loads(res.stdout)
+    assert summary["finished"] is True
+    assert summary["state"]["left"]["step"] == summary["steps"]["left"]
+    bad = subprocess.run(cmd[:-1], capture_output=True, text=True)
+    assert bad.returncode == 2
+    assert "--simulate" in bad.stderr
