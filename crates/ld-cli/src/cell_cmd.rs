@@ -6,6 +6,7 @@ use std::path::PathBuf;
 use clap::Args;
 use serde_json::json;
 
+use ld_core::limits::{DEFAULT_MAX_TEXT_BYTES, read_text_bounded};
 use ld_kin::{Cell, Placement};
 
 /// Arguments of `ld-cli cell`.
@@ -26,7 +27,10 @@ pub struct CellArgs {
 pub fn load_cell(path: Option<&PathBuf>) -> anyhow::Result<(Cell, Placement)> {
     let cell = match path {
         Some(p) => {
-            Cell::from_file(p).map_err(|e| crate::BadInput(format!("{}: {e}", p.display())))?
+            let unusable =
+                |e: &dyn std::fmt::Display| crate::BadInput(format!("{}: {e}", p.display()));
+            let text = read_text_bounded(p, DEFAULT_MAX_TEXT_BYTES).map_err(|e| unusable(&e))?;
+            Cell::from_toml_str(&text).map_err(|e| unusable(&e))?
         }
         None => Cell::default(),
     };

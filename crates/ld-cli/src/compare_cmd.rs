@@ -72,17 +72,19 @@ fn input_scene(
     input: &Path,
     staging: &Staging,
     perception: &PerceptionArgs,
+    limits: &ld_core::Limits,
 ) -> anyhow::Result<Scene> {
     let is_photo = input
         .extension()
         .and_then(|e| e.to_str())
         .is_some_and(|e| crate::batch::PHOTO_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()));
     if !is_photo {
-        return Ok(Scene::read_npz(input)?);
+        return Ok(Scene::read_npz_within(input, limits)?);
     }
     let scene_path = staging.path("scene.npz");
-    crate::perception::perceive(input, &scene_path, perception, false)?;
-    Ok(Scene::read_npz(&scene_path)?)
+    let (scene, _) =
+        crate::perception::perceive_scene(input, &scene_path, perception, limits, false)?;
+    Ok(scene)
 }
 
 /// Compares every order on one input, writing its outputs into `out`.
@@ -93,7 +95,12 @@ fn compare_one(args: &CompareArgs, input: &Path, out: &Path) -> anyhow::Result<V
     let params = args.params();
     params.validate()?;
     let staging = Staging::new(out)?;
-    let scene = input_scene(input, &staging, &args.perception)?;
+    let scene = input_scene(
+        input,
+        &staging,
+        &args.perception,
+        &args.options.limits.limits(),
+    )?;
     params.validate_for(scene.pixel_count())?;
     let eval = args.options.params(scene.width_px, scene.height_px)?;
     let run = || {

@@ -10,7 +10,7 @@ use ld_core::Scene;
 use ld_core::evaluation::{
     DEFAULT_BAND_PX, DEFAULT_EARLY_FRACTION, EvalParams, Evaluation, evaluate,
 };
-use ld_core::plan_io::read_plan;
+use ld_core::plan_io::read_plan_within;
 
 use crate::BadInput;
 use crate::batch::{InputKind, Summary, fmt, list_inputs, output_folder, run_jobs};
@@ -32,6 +32,8 @@ pub struct EvalOptions {
     /// The cell whose canvas gives the mm figures (default: the built-in cell).
     #[arg(long)]
     pub cell: Option<PathBuf>,
+    #[command(flatten)]
+    pub limits: crate::limit_args::LimitArgs,
 }
 
 impl EvalOptions {
@@ -82,8 +84,9 @@ pub fn eval_files(
     scene: &Path,
     options: &EvalOptions,
 ) -> anyhow::Result<(Evaluation, serde_json::Value)> {
-    let plan_data = read_plan(plan)?;
-    let scene_data = Scene::read_npz(scene)?;
+    let limits = options.limits.limits();
+    let plan_data = read_plan_within(plan, &limits)?;
+    let scene_data = Scene::read_npz_within(scene, &limits)?;
     let c = plan_data.meta.canvas;
     let params = options.params(c.width_px, c.height_px)?;
     let evaluation = evaluate(&plan_data, &scene_data, &params)?;

@@ -8,7 +8,7 @@ use serde_json::json;
 
 use ld_core::atomic::write_bytes;
 use ld_core::gcode::{Profile, plan_to_gcode};
-use ld_core::plan_io::read_plan;
+use ld_core::plan_io::read_plan_within;
 use ld_core::plotter::{Motion, PaperFit, estimate, parse_size};
 use ld_core::svg::{SvgLayers, plan_to_svg};
 
@@ -62,6 +62,8 @@ pub struct ExportArgs {
     /// Pen-up speed assumed by the SVG's time estimate (mm/s).
     #[arg(long, default_value_t = 120.0)]
     pub travel_speed_mm_s: f64,
+    #[command(flatten)]
+    pub limits: crate::limit_args::LimitArgs,
     /// Print one JSON summary on stdout.
     #[arg(long)]
     pub json: bool,
@@ -82,7 +84,7 @@ pub fn run_export(args: &ExportArgs) -> anyhow::Result<()> {
             return Err(BadInput(format!("{name} must be a positive speed, got {v}")).into());
         }
     }
-    let plan = read_plan(&args.plan)?;
+    let plan = read_plan_within(&args.plan, &args.limits.limits())?;
     let paper = args.size.as_deref().map(parse_size).transpose()?;
     let fit = PaperFit::new(
         plan.meta.canvas.width_px,

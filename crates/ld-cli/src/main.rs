@@ -6,6 +6,7 @@ mod cell_cmd;
 mod compare_cmd;
 mod eval_cmd;
 mod export_cmd;
+mod limit_args;
 mod outdir;
 mod perception;
 mod plan_cmd;
@@ -19,6 +20,9 @@ use clap::{Parser, Subcommand};
 
 /// Exit code for bad input (unreadable scene, bad parameter, unwritable output).
 pub const EXIT_BAD_INPUT: u8 = 2;
+/// Exit code for a perception sidecar that crashed, hung, printed garbage or wrote a broken
+/// scene.
+pub const EXIT_SIDECAR: u8 = 3;
 
 #[derive(Debug, Parser)]
 #[command(
@@ -107,8 +111,15 @@ fn main() -> ExitCode {
         Err(e) => {
             let bad = e.downcast_ref::<BadInput>().is_some()
                 || e.downcast_ref::<ld_core::CoreError>().is_some();
+            let sidecar = e.downcast_ref::<perception::SidecarFault>().is_some();
             eprintln!("error: {}", one_line(&e));
-            ExitCode::from(if bad { EXIT_BAD_INPUT } else { 1 })
+            ExitCode::from(if sidecar {
+                EXIT_SIDECAR
+            } else if bad {
+                EXIT_BAD_INPUT
+            } else {
+                1
+            })
         }
     }
 }

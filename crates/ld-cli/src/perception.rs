@@ -10,7 +10,46 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, anyhow};
 use clap::Args;
 
+use ld_core::{Limits, Scene};
+
 use crate::BadInput;
+
+/// The perception sidecar misbehaved (crashed, hung, printed garbage, wrote a broken scene):
+/// one line naming it and what it did; exit code 3.
+#[derive(Debug)]
+pub struct SidecarFault(pub String);
+
+impl std::fmt::Display for SidecarFault {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "perception sidecar: {}", self.0)
+    }
+}
+
+impl std::error::Error for SidecarFault {}
+
+fn fault(what: String) -> anyhow::Error {
+    SidecarFault(what).into()
+}
+
+/// Checks `photo` (an image, within the pixel budget, decodable), runs the sidecar on it and
+/// reads the scene it wrote to `scene_out` within `limits`. A scene the sidecar wrote that
+/// breaks contract 1 is the sidecar's fault, not the user's.
+pub fn perceive_scene(
+    photo: &Path,
+    scene_out: &Path,
+    args: &PerceptionArgs,
+    limits: &Limits,
+    interactive: bool,
+) -> anyhow::Result<(Scene, serde_json::Value)> {
+    check_timeout(args)?;
+    ld_core::photo::check_photo(photo, limits)?;
+    let summary = perceive(photo, scene_out, args, interactive)?;
+    let scene = Scene::read_npz_within(scene_out, limits).map_err(|e| {
+        let _ = std::fs::remove_file(scene_out);
+        fault(format!("wrote a scene.npz that cannot be used ({e})"))
+    })?;
+    Ok((scene, summary))
+}
 
 /// Options of the perception step.
 #[derive(Debug, Args, Clone)]
@@ -67,6 +106,17 @@ fn interpreter(args: &PerceptionArgs) -> PathBuf {
     PathBuf::from("python3")
 }
 
+fn check_timeout(args: &PerceptionArgs) -> anyhow::Result<()> {
+    if args.perception_timeout_s.is_finite() && args.perception_timeout_s > 0.0 {
+        return Ok(());
+    }
+    Err(BadInput(format!(
+        "--perception-timeout-s must be positive, got {}",
+        args.perception_timeout_s
+    ))
+    .into())
+}
+
 /// Runs the sidecar: `photo` → `scene_out`. Returns the sidecar's JSON summary.
 pub fn perceive(
     photo: &Path,
@@ -74,13 +124,7 @@ pub fn perceive(
     args: &PerceptionArgs,
     interactive: bool,
 ) -> anyhow::Result<serde_json::Value> {
-    if !(args.perception_timeout_s.is_finite() && args.perception_timeout_s > 0.0) {
-        return Err(BadInput(format!(
-            "--perception-timeout-s must be positive, got {}",
-            args.perception_timeout_s
-        ))
-        .into());
-    }
+    check_timeout(args)?;
     let python = interpreter(args);
     let mut cmd = Command::new(&python);
     cmd.args(["-m", "ldcore.perception"])
@@ -149,10 +193,10 @@ pub fn perceive(
             let _ = child.kill();
             let _ = child.wait();
             let _ = std::fs::remove_file(scene_out);
-            return Err(anyhow!(
-                "the perception sidecar took longer than {} s (raise --perception-timeout-s)",
+            return Err(fault(format!(
+                "still running after {} s, killed (raise --perception-timeout-s)",
                 args.perception_timeout_s
-            ));
+            )));
         }
         spinner.tick();
         std::thread::sleep(Duration::from_millis(20));
@@ -182,18 +226,32 @@ pub fn perceive(
                 python.display()
             ));
         }
-        _ => return Err(anyhow!("perception failed: {message}")),
+        Some(code) => {
+            let _ = std::fs::remove_file(scene_out);
+            return Err(fault(format!("failed with exit code {code}: {message}")));
+        }
+        None => {
+            let _ = std::fs::remove_file(scene_out);
+            return Err(fault(format!("crashed ({status}): {message}")));
+        }
     }
-    let summary = stdout
+    let Some(summary) = stdout
         .lines()
         .rev()
         .find_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
-        .unwrap_or(serde_json::Value::Null);
+        .filter(serde_json::Value::is_object)
+    else {
+        let _ = std::fs::remove_file(scene_out);
+        let shown: String = stdout.trim().chars().take(60).collect();
+        return Err(fault(format!(
+            "exited cleanly but printed no JSON summary (stdout: {shown:?})"
+        )));
+    };
     if !scene_out.is_file() {
-        return Err(anyhow!(
-            "the perception sidecar exited cleanly but wrote no {}",
+        return Err(fault(format!(
+            "exited cleanly but wrote no {}",
             scene_out.display()
-        ));
+        )));
     }
     Ok(summary)
 }

@@ -16,6 +16,7 @@ use ld_core::plotter::PaperFit;
 use ld_core::svg::{SvgLayers, plan_to_svg};
 use ld_core::{CellOrder, ColorSpace, Order, Painting, PlanParams, Scene, Stage, plan_scene};
 
+use crate::limit_args::LimitArgs;
 use crate::outdir::Staging;
 use crate::perception::PerceptionArgs;
 use crate::progress::bar;
@@ -50,6 +51,8 @@ pub struct PlanArgs {
     pub perception: PerceptionArgs,
     #[command(flatten)]
     pub params: ParamArgs,
+    #[command(flatten)]
+    pub limits: LimitArgs,
     /// Skip order.gif (the slowest output to encode).
     #[arg(long)]
     pub no_gif: bool,
@@ -237,8 +240,14 @@ fn load_scene(
     staging: &Staging,
     interactive: bool,
 ) -> anyhow::Result<(Scene, serde_json::Value)> {
+    let limits = args.limits.limits();
     let input = match (&args.scene, &args.input) {
-        (Some(scene), _) => return Ok((Scene::read_npz(scene)?, serde_json::Value::Null)),
+        (Some(scene), _) => {
+            return Ok((
+                Scene::read_npz_within(scene, &limits)?,
+                serde_json::Value::Null,
+            ));
+        }
         (None, Some(input)) => input,
         (None, None) => return Err(BadInput(NOTHING_TO_PLAN.into()).into()),
     };
@@ -246,14 +255,16 @@ fn load_scene(
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("npz"))
     {
-        return Ok((Scene::read_npz(input)?, serde_json::Value::Null));
+        return Ok((
+            Scene::read_npz_within(input, &limits)?,
+            serde_json::Value::Null,
+        ));
     }
     if !input.is_file() {
         return Err(BadInput(format!("photo {} does not exist", input.display())).into());
     }
     let scene_path = staging.path("scene.npz");
-    let summary = crate::perception::perceive(input, &scene_path, &args.perception, interactive)?;
-    Ok((Scene::read_npz(&scene_path)?, summary))
+    crate::perception::perceive_scene(input, &scene_path, &args.perception, &limits, interactive)
 }
 
 /// Runs `ld-cli plan`.
@@ -292,6 +303,8 @@ pub struct InspectArgs {
     /// The scene.npz to validate.
     #[arg(long)]
     pub scene: PathBuf,
+    #[command(flatten)]
+    pub limits: LimitArgs,
     /// Print one JSON object on stdout.
     #[arg(long)]
     pub json: bool,
@@ -299,7 +312,7 @@ pub struct InspectArgs {
 
 /// Runs `ld-cli inspect`: validates a scene and describes it.
 pub fn run_inspect(args: &InspectArgs) -> anyhow::Result<()> {
-    let scene = Scene::read_npz(&args.scene)?;
+    let scene = Scene::read_npz_within(&args.scene, &args.limits.limits())?;
     let summary = scene_summary(&scene, &args.scene);
     if args.json {
         print_json(&summary);

@@ -12,7 +12,7 @@ use clap::Args;
 use serde_json::json;
 
 use ld_core::atomic::write_bytes;
-use ld_core::plan_io::read_plan;
+use ld_core::plan_io::read_plan_within;
 use ld_kin::Side;
 use ld_sched::trace::{TraceParams, write_run_mcap};
 use ld_sched::urscript::SyncTarget;
@@ -97,7 +97,9 @@ pub fn run_run(args: &RunArgs, interactive: bool) -> anyhow::Result<()> {
     let staging = Staging::new(&args.out)?;
     let mut plan_summary = serde_json::Value::Null;
     let plan = match (&args.plan.scene, &args.plan.input) {
-        (None, Some(input)) if is_plan_file(input) => read_plan(input)?,
+        (None, Some(input)) if is_plan_file(input) => {
+            read_plan_within(input, &args.plan.limits.limits())?
+        }
         _ => {
             let planned = plan_into(&args.plan, &staging, &args.out, interactive)?;
             plan_summary = planned.summary;

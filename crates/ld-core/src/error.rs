@@ -20,6 +20,10 @@ pub enum CoreError {
     #[error("scene.npz: key '{key}' {rule}")]
     SceneInvalid { key: &'static str, rule: String },
 
+    /// A photo is not an image, is over the pixel budget or does not decode.
+    #[error("photo {path} {reason}")]
+    PhotoInvalid { path: PathBuf, reason: String },
+
     /// A planning parameter is out of its range.
     #[error("invalid parameter {name}: {reason}")]
     InvalidParameter { name: &'static str, reason: String },

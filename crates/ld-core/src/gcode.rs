@@ -88,7 +88,7 @@ impl Profile {
                 ),
             ));
         }
-        let text = std::fs::read_to_string(path)
+        let text = crate::limits::read_text_bounded(path, crate::limits::DEFAULT_MAX_TEXT_BYTES)
             .map_err(|e| CoreError::param("profile", format!("{}: {e}", path.display())))?;
         Self::parse(&text, &path.display().to_string())
     }

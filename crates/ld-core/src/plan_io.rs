@@ -10,6 +10,7 @@ use serde_json::json;
 
 use crate::atomic::write_bytes;
 use crate::error::{CoreError, Result};
+use crate::limits::{Limits, check_count, read_file_bounded};
 use crate::plan::{PLAN_VERSION, Plan, PlanMeta, Stroke};
 
 /// Topic of the plan's one meta message.
@@ -130,14 +131,21 @@ pub fn write_plan_json(plan: &Plan, path: &Path) -> Result<()> {
     write_bytes(path, &bytes)
 }
 
-/// Reads a plan from MCAP bytes (contract 2).
+/// Reads a plan from MCAP bytes (contract 2) within the default [`Limits`].
 pub fn plan_from_mcap_bytes(bytes: &[u8], path: &Path) -> Result<Plan> {
+    plan_from_mcap_bytes_within(bytes, path, &Limits::default())
+}
+
+/// Reads a plan from MCAP bytes (contract 2), stopping as soon as it exceeds `limits`.
+pub fn plan_from_mcap_bytes_within(bytes: &[u8], path: &Path, limits: &Limits) -> Result<Plan> {
     let bad = |reason: String| CoreError::PlanInvalid {
         path: path.to_path_buf(),
         reason,
     };
     let mut meta: Option<PlanMeta> = None;
     let mut strokes: Vec<Stroke> = Vec::new();
+    let mut points = 0u64;
+    check_mcap_records(bytes, limits).map_err(bad)?;
     let stream =
         mcap::MessageStream::new(bytes).map_err(|e| bad(format!("not an MCAP file ({e})")))?;
     for msg in stream {
@@ -145,6 +153,9 @@ pub fn plan_from_mcap_bytes(bytes: &[u8], path: &Path) -> Result<Plan> {
         let data: Cow<'_, [u8]> = msg.data;
         match msg.channel.topic.as_str() {
             META_TOPIC => {
+                if meta.is_some() {
+                    return Err(bad(format!("more than one {META_TOPIC} message")));
+                }
                 let value: serde_json::Value =
                     serde_json::from_slice(&data).map_err(|e| bad(format!("{META_TOPIC}: {e}")))?;
                 let version = value.get("version").and_then(serde_json::Value::as_u64);
@@ -157,34 +168,116 @@ pub fn plan_from_mcap_bytes(bytes: &[u8], path: &Path) -> Result<Plan> {
                     serde_json::from_value(value).map_err(|e| bad(format!("{META_TOPIC}: {e}")))?,
                 );
             }
-            STROKE_TOPIC => strokes.push(
-                serde_json::from_slice(&data).map_err(|e| bad(format!("{STROKE_TOPIC}: {e}")))?,
-            ),
+            STROKE_TOPIC => {
+                let stroke: Stroke = serde_json::from_slice(&data)
+                    .map_err(|e| bad(format!("{STROKE_TOPIC}: {e}")))?;
+                points += stroke.points.len() as u64;
+                check_count("strokes", strokes.len() as u64 + 1, limits.max_strokes)
+                    .map_err(bad)?;
+                check_count("points", points, limits.max_points).map_err(bad)?;
+                strokes.push(stroke);
+            }
             _ => {}
         }
     }
     let meta = meta.ok_or_else(|| bad(format!("no {META_TOPIC} message")))?;
     strokes.sort_by_key(|s| s.index);
-    let plan = Plan { meta, strokes };
-    plan.check().map_err(bad)?;
+    checked(Plan { meta, strokes }, limits).map_err(bad)
+}
+
+/// Walks the top-level records of an MCAP file before the mcap crate reads it: each record
+/// must fit in the file, and each chunk must declare at most `limits.max_plan_bytes` of
+/// records (the reader would otherwise allocate what a chunk declares, or overflow on a
+/// record length near 2^64).
+fn check_mcap_records(bytes: &[u8], limits: &Limits) -> std::result::Result<(), String> {
+    const MAGIC: &[u8] = b"\x89MCAP0\r\n";
+    const OP_FOOTER: u8 = 0x02;
+    const OP_CHUNK: u8 = 0x06;
+    let Some(mut rest) = bytes.strip_prefix(MAGIC) else {
+        return Err("not an MCAP file (no magic)".into());
+    };
+    let u64_at = |b: &[u8], at: usize| -> Option<u64> {
+        Some(u64::from_le_bytes(b.get(at..at + 8)?.try_into().ok()?))
+    };
+    while !rest.is_empty() {
+        let (Some(&op), Some(len)) = (rest.first(), u64_at(rest, 1)) else {
+            return Err("corrupt MCAP (a record header is cut off)".into());
+        };
+        let body_len = usize::try_from(len)
+            .ok()
+            .filter(|&n| n <= rest.len() - 9)
+            .ok_or_else(|| {
+                format!(
+                    "corrupt MCAP (record 0x{op:02x} declares {len} bytes, the file has {} left)",
+                    rest.len() - 9
+                )
+            })?;
+        let body = &rest[9..9 + body_len];
+        if op == OP_CHUNK {
+            // message start and end times, then the uncompressed size.
+            let size = u64_at(body, 16).ok_or("corrupt MCAP (a chunk header is cut off)")?;
+            if size > limits.max_plan_bytes {
+                return Err(format!(
+                    "a chunk declares {size} bytes of records, over the limit of {} bytes",
+                    limits.max_plan_bytes
+                ));
+            }
+        }
+        rest = &rest[9 + body_len..];
+        if op == OP_FOOTER {
+            return if rest == MAGIC {
+                Ok(())
+            } else {
+                Err("corrupt MCAP (no closing magic after the footer)".into())
+            };
+        }
+    }
+    Err("corrupt MCAP (no footer: the file is truncated)".into())
+}
+
+/// A plan read from a file: within `limits` (canvas, strokes, points) and contract 2.
+fn checked(plan: Plan, limits: &Limits) -> std::result::Result<Plan, String> {
+    let canvas = &plan.meta.canvas;
+    limits
+        .check_pixels(canvas.height_px as u64, canvas.width_px as u64)
+        .map_err(|e| format!("canvas {e}"))?;
+    check_count("strokes", plan.strokes.len() as u64, limits.max_strokes)?;
+    let points: u64 = plan.strokes.iter().map(|s| s.points.len() as u64).sum();
+    check_count("points", points, limits.max_points)?;
+    plan.check()?;
     Ok(plan)
 }
 
-/// Reads `plan.mcap` or `plan.json` (by extension; MCAP by content otherwise).
+/// Reads `plan.mcap` or `plan.json` (by extension; MCAP by content otherwise) within the
+/// default [`Limits`].
 pub fn read_plan(path: &Path) -> Result<Plan> {
+    read_plan_within(path, &Limits::default())
+}
+
+/// Reads `plan.mcap` or `plan.json` (by extension; MCAP by content otherwise): a file of at
+/// most `limits.max_plan_bytes`, a plan within `limits`.
+pub fn read_plan_within(path: &Path, limits: &Limits) -> Result<Plan> {
     let bad = |reason: String| CoreError::PlanInvalid {
         path: path.to_path_buf(),
         reason,
     };
-    let bytes = std::fs::read(path).map_err(|e| bad(e.to_string()))?;
+    let bytes = read_file_bounded(path, limits.max_plan_bytes).map_err(|e| bad(e.to_string()))?;
+    plan_from_bytes_within(&bytes, path, limits)
+}
+
+/// A plan from a file's bytes: MCAP by its magic, else JSON when `path` ends in `.json`.
+pub fn plan_from_bytes_within(bytes: &[u8], path: &Path, limits: &Limits) -> Result<Plan> {
+    let bad = |reason: String| CoreError::PlanInvalid {
+        path: path.to_path_buf(),
+        reason,
+    };
     if bytes.starts_with(b"\x89MCAP") {
-        return plan_from_mcap_bytes(&bytes, path);
+        return plan_from_mcap_bytes_within(bytes, path, limits);
     }
     if path.extension().is_some_and(|e| e == "json") {
         let plan: Plan =
-            serde_json::from_slice(&bytes).map_err(|e| bad(format!("not a plan JSON ({e})")))?;
-        plan.check().map_err(bad)?;
-        return Ok(plan);
+            serde_json::from_slice(bytes).map_err(|e| bad(format!("not a plan JSON ({e})")))?;
+        return checked(plan, limits).map_err(bad);
     }
     Err(bad("neither an MCAP file nor a .json plan".into()))
 }

@@ -8,15 +8,15 @@
 
 use std::collections::{HashMap, HashSet};
 use std::fs::File;
-use std::io::{Read, Seek};
+use std::io::{BufReader, Read, Seek};
 use std::path::Path;
 
 use ndarray::{ArrayD, IxDyn};
-use ndarray_npy::{
-    NpzReader, NpzWriter, ReadNpyError, ReadNpzError, ReadableElement, WritableElement,
-};
+use ndarray_npy::npy::header::Header;
+use ndarray_npy::{NpzWriter, ReadNpyError, ReadNpyExt, ReadableElement, WritableElement};
 
 use crate::error::{CoreError, Result};
+use crate::limits::{Limits, MAX_NPY_HEADER_BYTES, element_count};
 
 /// The contract version this module reads and writes.
 pub const SCENE_VERSION: i32 = 1;
@@ -508,22 +508,22 @@ impl Scene {
         Self::new(w, h, image.data, depth.data, panoptic.data, segments, meta)
     }
 
-    /// Reads and validates a `scene.npz`.
+    /// Reads and validates a `scene.npz` within the default [`Limits`].
     pub fn read_npz(path: &Path) -> Result<Self> {
+        Self::read_npz_within(path, &Limits::default())
+    }
+
+    /// Reads and validates a `scene.npz`, checking each array's declared shape against
+    /// `limits` before reading (and allocating) it.
+    pub fn read_npz_within(path: &Path, limits: &Limits) -> Result<Self> {
         let unreadable = |reason: String| CoreError::SceneUnreadable {
             path: path.to_path_buf(),
             reason,
         };
         let file = File::open(path).map_err(|e| unreadable(e.to_string()))?;
-        let mut npz =
-            NpzReader::new(file).map_err(|e| unreadable(format!("not an npz archive ({e})")))?;
-        let names = npz
-            .names()
+        let zip = zip::ZipArchive::new(BufReader::new(file))
             .map_err(|e| unreadable(format!("not an npz archive ({e})")))?;
-        let mut reader = KeyReader {
-            npz: &mut npz,
-            names,
-        };
+        let mut reader = KeyReader { zip, limits };
         Self::from_arrays(SceneArrays {
             version: reader.read(&SceneKey::VERSION)?,
             image: reader.read(&SceneKey::IMAGE)?,
@@ -614,34 +614,120 @@ fn parse_meta_json(bytes: Vec<u8>) -> Result<serde_json::Value> {
 }
 
 struct KeyReader<'a, R: Read + Seek> {
-    npz: &'a mut NpzReader<R>,
-    names: Vec<String>,
+    zip: zip::ZipArchive<R>,
+    limits: &'a Limits,
 }
 
 impl<R: Read + Seek> KeyReader<'_, R> {
-    /// The array of `key`, of the key's dtype, as it is stored.
+    /// The name `key` is stored under (`key` or `key.npy`).
+    fn stored_name(&self, key: &SceneKey) -> Result<String> {
+        let with_ext = format!("{}.npy", key.name);
+        self.zip
+            .file_names()
+            .find(|n| *n == key.name || *n == with_ext)
+            .map(str::to_owned)
+            .ok_or(CoreError::SceneMissingKey { key: key.name })
+    }
+
+    /// The largest number of elements `key` may declare: the pixel budget for the (H,W)
+    /// arrays (three values a pixel for `image`), the segment limit for the (S,) arrays, the
+    /// text limit for `meta_json`.
+    fn element_budget(&self, key: &SceneKey) -> (u64, String) {
+        let l = self.limits;
+        if key.shape.contains(&Dim::Height) {
+            let per_pixel = if key.shape.len() == 3 { 3 } else { 1 };
+            let budget = l.max_pixels.saturating_mul(per_pixel);
+            let what = format!("the pixel budget of {} (raise --max-pixels)", l.max_pixels);
+            (budget, what)
+        } else if key.shape.contains(&Dim::Segments) {
+            (
+                l.max_segments,
+                format!("the limit of {} segments", l.max_segments),
+            )
+        } else if key.shape.contains(&Dim::Bytes) {
+            (
+                l.max_text_bytes,
+                format!("the limit of {} bytes", l.max_text_bytes),
+            )
+        } else {
+            (1, "one value".to_string())
+        }
+    }
+
+    /// The array of `key`, of the key's dtype, as it is stored; its declared shape is checked
+    /// against the limits before any of its data is read.
     fn read<T: ReadableElement + Copy>(&mut self, key: &SceneKey) -> Result<KeyArray<T>> {
         let (name, dtype) = (key.name, key.dtype);
-        let with_ext = format!("{name}.npy");
-        let stored = self
-            .names
-            .iter()
-            .find(|n| n.as_str() == name || n.as_str() == with_ext)
-            .cloned()
-            .ok_or(CoreError::SceneMissingKey { key: name })?;
-        let array: ArrayD<T> = self
-            .npz
-            .by_name::<ndarray::OwnedRepr<T>, IxDyn>(&stored)
-            .map_err(|e| match e {
-                ReadNpzError::Npy(ReadNpyError::WrongDescriptor(found)) => CoreError::invalid(
-                    name,
-                    format!("must have dtype {dtype}, found descriptor {found}"),
-                ),
-                other => CoreError::invalid(name, format!("cannot be read as {dtype} ({other})")),
-            })?;
+        let stored = self.stored_name(key)?;
+        let unreadable = |e: &dyn std::fmt::Display| {
+            CoreError::invalid(name, format!("cannot be read as {dtype} ({e})"))
+        };
+        let shape = {
+            let entry = self.zip.by_name(&stored).map_err(|e| unreadable(&e))?;
+            npy_shape(entry).map_err(|e| CoreError::invalid(name, e))?
+        };
+        let (budget, what) = self.element_budget(key);
+        let count = element_count(&shape);
+        if count.is_none_or(|n| n > budget) {
+            let values = count.map_or_else(|| "more than 2^64".to_string(), |n| n.to_string());
+            return Err(CoreError::invalid(
+                name,
+                format!("declares shape {shape:?} ({values} values), over {what}"),
+            ));
+        }
+        let entry = self.zip.by_name(&stored).map_err(|e| unreadable(&e))?;
+        let array = ArrayD::<T>::read_npy(entry).map_err(|e| match e {
+            ReadNpyError::WrongDescriptor(found) => CoreError::invalid(
+                name,
+                format!("must have dtype {dtype}, found descriptor {found}"),
+            ),
+            other => unreadable(&other),
+        })?;
         Ok(KeyArray {
             shape: array.shape().to_vec(),
             data: array.iter().copied().collect(),
         })
     }
+}
+
+/// The shape an `.npy` stream declares, read from a header of bounded length.
+fn npy_shape(mut entry: impl Read) -> std::result::Result<Vec<usize>, String> {
+    let mut lead = [0u8; 8];
+    entry
+        .read_exact(&mut lead)
+        .map_err(|e| format!("is not an .npy array ({e})"))?;
+    if &lead[..6] != b"\x93NUMPY" {
+        return Err("is not an .npy array (no NUMPY magic)".into());
+    }
+    let len = match lead[6] {
+        1 => {
+            let mut b = [0u8; 2];
+            entry.read_exact(&mut b).map_err(|e| e.to_string())?;
+            u64::from(u16::from_le_bytes(b))
+        }
+        2 | 3 => {
+            let mut b = [0u8; 4];
+            entry.read_exact(&mut b).map_err(|e| e.to_string())?;
+            u64::from(u32::from_le_bytes(b))
+        }
+        v => return Err(format!("is an .npy array of unknown format version {v}")),
+    };
+    if len > MAX_NPY_HEADER_BYTES {
+        return Err(format!(
+            "has an .npy header of {len} bytes, over the limit of {MAX_NPY_HEADER_BYTES}"
+        ));
+    }
+    // Header::from_reader wants the whole stream from the magic on: replay what was read.
+    let mut head = lead.to_vec();
+    match lead[6] {
+        1 => head.extend_from_slice(&(len as u16).to_le_bytes()),
+        _ => head.extend_from_slice(&(len as u32).to_le_bytes()),
+    }
+    entry
+        .take(len)
+        .read_to_end(&mut head)
+        .map_err(|e| e.to_string())?;
+    let header = Header::from_reader(&mut head.as_slice())
+        .map_err(|e| format!("has a broken .npy header ({e})"))?;
+    Ok(header.shape)
 }
