@@ -521,8 +521,19 @@ impl Scene {
             reason,
         };
         let file = File::open(path).map_err(|e| unreadable(e.to_string()))?;
-        let zip = zip::ZipArchive::new(BufReader::new(file))
-            .map_err(|e| unreadable(format!("not an npz archive ({e})")))?;
+        Self::read_npz_from(BufReader::new(file), limits).map_err(|e| match e {
+            CoreError::SceneUnreadable { reason, .. } => unreadable(reason),
+            other => other,
+        })
+    }
+
+    /// Reads and validates a `scene.npz` from any seekable reader (bytes in memory, a file),
+    /// within `limits`.
+    pub fn read_npz_from<R: Read + Seek>(archive: R, limits: &Limits) -> Result<Self> {
+        let zip = zip::ZipArchive::new(archive).map_err(|e| CoreError::SceneUnreadable {
+            path: "scene.npz".into(),
+            reason: format!("not an npz archive ({e})"),
+        })?;
         let mut reader = KeyReader { zip, limits };
         Self::from_arrays(SceneArrays {
             version: reader.read(&SceneKey::VERSION)?,

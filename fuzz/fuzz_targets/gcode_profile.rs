@@ -1,0 +1,10 @@
+//! The G-code profile parser on arbitrary text.
+#![no_main]
+
+use libfuzzer_sys::fuzz_target;
+
+fuzz_target!(|data: &[u8]| {
+    if let Ok(text) = std::str::from_utf8(data) {
+        let _ = ld_core::gcode::Profile::parse(text, "fuzz.toml");
+    }
+});
