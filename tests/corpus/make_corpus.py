@@ -252,6 +252,9 @@ def main():
     case("plan_bad_index.json", plan_json(strokes=[stroke(0), stroke(5)]), run_plan, "stroke 1 has index 5")
     case("plan_canvas_bomb.json", plan_json(m=meta(canvas={"width_px": 100000, "height_px": 100000})), run_plan, "over the pixel budget")
     case("plan_negative_width.json", plan_json(strokes=[stroke(0, width_px=-1.0)]), run_plan, "has width -1")
+    # What the fuzzers found (fuzz/, cargo-fuzz), kept as they were found.
+    for found in sorted((HERE / "findings").glob("plan_*")):
+        case(found.name, found.read_bytes(), run_plan, found.name)
     # G-code profiles
     export = ["export", "{plan}", "--gcode", "{out}/plan.gcode", "--profile", "{f}"]
     case("profile_garbage.toml", b"= = =\n", export, "profile_garbage.toml")

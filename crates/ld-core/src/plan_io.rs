@@ -222,6 +222,7 @@ fn check_mcap_records(bytes: &[u8], limits: &Limits) -> std::result::Result<(), 
                     limits.max_plan_bytes
                 ));
             }
+            check_chunk_records(body, size)?;
         }
         rest = &rest[9 + body_len..];
         if op == OP_FOOTER {
@@ -233,6 +234,52 @@ fn check_mcap_records(bytes: &[u8], limits: &Limits) -> std::result::Result<(), 
         }
     }
     Err("corrupt MCAP (no footer: the file is truncated)".into())
+}
+
+/// The records inside one chunk must each fit in the chunk: the mcap crate reserves what an
+/// inner record declares before it checks it against the chunk. `body` is the chunk record's
+/// body, `size` its declared uncompressed size (already within the limits).
+fn check_chunk_records(body: &[u8], size: u64) -> std::result::Result<(), String> {
+    let cut = || "corrupt MCAP (a chunk header is cut off)".to_string();
+    let u32_at = |at: usize| -> Option<usize> {
+        Some(u32::from_le_bytes(body.get(at..at + 4)?.try_into().ok()?) as usize)
+    };
+    // start time, end time, uncompressed size (8 each), crc (4), compression (string).
+    let name_len = u32_at(28).ok_or_else(cut)?;
+    let name = body.get(32..32 + name_len).ok_or_else(cut)?;
+    let records_at = 32 + name_len + 8;
+    let records = body.get(records_at..).ok_or_else(cut)?;
+    let size = usize::try_from(size).map_err(|_| cut())?;
+    let plain = match name {
+        b"" => Cow::Borrowed(records),
+        b"zstd" => Cow::Owned(
+            zstd::bulk::decompress(records, size)
+                .map_err(|e| format!("corrupt MCAP (a zstd chunk does not decompress: {e})"))?,
+        ),
+        other => {
+            return Err(format!(
+                "a chunk is compressed with '{}', which this reader does not read",
+                String::from_utf8_lossy(other)
+            ));
+        }
+    };
+    let mut rest: &[u8] = &plain;
+    while !rest.is_empty() {
+        let len = rest
+            .get(1..9)
+            .and_then(|b| b.try_into().ok())
+            .map(u64::from_le_bytes)
+            .ok_or("corrupt MCAP (a record in a chunk is cut off)")?;
+        let fits = usize::try_from(len).ok().filter(|&n| n <= rest.len() - 9);
+        let Some(n) = fits else {
+            return Err(format!(
+                "corrupt MCAP (a record in a chunk declares {len} bytes, the chunk has {} left)",
+                rest.len() - 9
+            ));
+        };
+        rest = &rest[9 + n..];
+    }
+    Ok(())
 }
 
 /// A plan read from a file: within `limits` (canvas, strokes, points) and contract 2.
