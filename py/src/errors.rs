@@ -18,7 +18,7 @@ use pyo3::types::PyDict;
 /// | `SceneUnreadable`, `SceneMissingKey`, `SceneInvalid` | `SceneError` (`key`, `path`) |
 /// | `InvalidParameter` | `InvalidParameterError` (a `PlanError` and a `ValueError`; `parameter`) |
 /// | `PlanInvalid` | `PlanError` (`path`) |
-/// | `Write` | `LdIOError` (an `OSError`; `path`) |
+/// | `Write`, `PhotoInvalid` | `LdIOError` (an `OSError`; `path`) |
 pub(crate) fn core_err(err: CoreError) -> PyErr {
     raise(&err.to_string(), |kwargs| core_class(kwargs, &err))
 }
@@ -68,7 +68,7 @@ fn core_class(kwargs: &Bound<'_, PyDict>, err: &CoreError) -> PyResult<&'static 
             kwargs.set_item("path", path.display().to_string())?;
             "PlanError"
         }
-        CoreError::Write { path, .. } => {
+        CoreError::Write { path, .. } | CoreError::PhotoInvalid { path, .. } => {
             kwargs.set_item("path", path.display().to_string())?;
             "LdIOError"
         }
