@@ -17,11 +17,10 @@ NATIVE := py/python/ldcore/_ldcore.abi3.so
 NATIVE_SOURCES := Cargo.toml Cargo.lock py/Cargo.toml py/pyproject.toml \
 	$(shell find crates py/src -type f -not -path '*/tests/*' -not -path '*/benches/*')
 DEMO := out/demo
-# The demo's two arms: crates/ld-sched/cells/wide.toml, a 560 mm square canvas between two
-# facing arms with the pen racks along its edges (on the built-in 160x200 mm cell the arms have
-# no room to draw at the same time); each depth frame drawn colour by colour to keep pen
-# changes few.
-DEMO_RUN := --cell crates/ld-sched/cells/wide.toml --group-colors
+# The demo's two arms: the built-in cell, the paper's setup (a 160 x 200 mm sheet between two
+# facing UR5e, pens tilted 25 degrees); each depth frame drawn colour by colour to keep pen
+# changes few. crates/ld-sched/cells/wide.toml is the 560 mm alternative.
+DEMO_RUN := --group-colors
 export LD_PYTHON := $(abspath $(PY))
 
 .PHONY: all demo test build native venv venv-test rust-test rust-lint py-test py-lint bench clean
