@@ -34,7 +34,10 @@ $(PY):
 # Base environment: what the demo needs (no torch), and the perception sidecar
 # (ldcore-perception, pure Python) installed editable, so that `.venv/bin/python -m
 # ldcore.perception` works from anywhere.
+# A .venv made before the sidecar moved to OpenCV's contrib build still has the plain one;
+# both install the module cv2, so it goes first.
 $(VENV)/.base-installed: py/requirements-base.txt py/perception/pyproject.toml | $(PY)
+	$(PIP) uninstall -y opencv-python-headless 2>/dev/null || true
 	$(PIP) install -r py/requirements-base.txt
 	$(PIP) install --no-build-isolation -e py/perception
 	touch $@

@@ -28,8 +28,8 @@ from typing import Any
 
 import cv2
 import numpy as np
-from scipy import ndimage as ndi
 
+from . import ops
 from .results import DepthMap, Segmentation, SegmentInfo, fill_from_nearest, upsample_labels
 
 WORK_SIDE = 320  # longer side of the working copy
@@ -179,9 +179,6 @@ def _region_saliency(g: _Graph, sr: np.ndarray, valid: np.ndarray) -> np.ndarray
     weighted, blended with the mean spectral-residual saliency and a mild centre prior.
     The bottom edge counts half, because a portrait's subject meets it.
     """
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import shortest_path
-
     n = g.n
     flat = g.labels.ravel()
     sr_mean = np.bincount(flat, weights=sr.ravel(), minlength=n) / np.maximum(g.count, 1.0)
@@ -191,11 +188,10 @@ def _region_saliency(g: _Graph, sr: np.ndarray, valid: np.ndarray) -> np.ndarray
     keep = valid[g.edge_a] & valid[g.edge_b]
     ea, eb = g.edge_a[keep], g.edge_b[keep]
     wgt = np.maximum(dcol[ea, eb], 1e-3)
-    graph = coo_matrix(
-        (np.concatenate([wgt, wgt]), (np.concatenate([ea, eb]), np.concatenate([eb, ea]))),
-        shape=(n, n),
-    ).tocsr()
-    geo = shortest_path(graph, method="D", directed=False)
+    graph = np.full((n, n), np.inf)
+    graph[ea, eb] = wgt
+    graph[eb, ea] = wgt
+    geo = ops.all_pairs_shortest(graph)
     geo[~np.isfinite(geo)] = 1e6
     sigma_clr = 10.0
     span = np.exp(-(geo**2) / (2 * sigma_clr**2)) * valid[None, :]
@@ -329,8 +325,8 @@ def _find_things(
     fg_sp = (frac >= 0.5) & valid
 
     fg_mask = fg_sp[g.labels]
-    fg_mask = ndi.binary_fill_holes(fg_mask)
-    comp, ncomp = ndi.label(fg_mask)
+    fg_mask = ops.fill_holes(fg_mask)
+    comp, ncomp = ops.label_components(fg_mask)
     things: list[np.ndarray] = []
     scores: list[float] = []
     candidates = []
@@ -519,18 +515,7 @@ def classic_segment(
     sh, sw = small.shape[:2]
     lab = rgb_to_lab(small)
 
-    from skimage.segmentation import slic
-
-    # slic rescales its input to [0, 1] before converting to CIELAB, so it gets the RGB.
-    sp = slic(
-        small,
-        n_segments=p.n_superpixels,
-        compactness=p.compactness,
-        convert2lab=True,
-        channel_axis=-1,
-        start_label=0,
-        enforce_connectivity=True,
-    ).astype(np.int32)
+    sp = ops.slic_superpixels(lab, p.n_superpixels, p.compactness)
     g = _Graph(sp, lab)
 
     if taken is not None and taken.any():
@@ -648,22 +633,19 @@ def classic_depth(
     edges[:, :-1] |= labels[:, 1:] != labels[:, :-1]
     edges[1:, :] |= labels[1:, :] != labels[:-1, :]
     edges[:-1, :] |= labels[1:, :] != labels[:-1, :]
-    dt = ndi.distance_transform_edt(~edges).astype(np.float32) if edges.any() else None
+    dt = ops.distance_to_zero(~edges) if edges.any() else None
     if dt is None:
         inflate = np.zeros(labels.shape, np.float32)
     else:
         r = np.sqrt(dt)
-        rmax = ndi.maximum(r, labels=inv, index=np.arange(k))
-        rmax = np.maximum(np.asarray(rmax, dtype=np.float32), 1e-6)
+        rmax = np.maximum(ops.labeled_max(r, inv, k).astype(np.float32), 1e-6)
         inflate = r / rmax[inv]
         amp = np.where(thing_of, 1.0, p.stuff_inflate).astype(np.float32)
         inflate *= amp[inv]
 
     # Vertical prior: stuff by pixel row, a thing by the row where it meets the ground.
-    bottom = ndi.labeled_comprehension(
-        rows, inv, np.arange(k), lambda v: np.percentile(v, 95), np.float32, 0.0
-    )
-    base = np.where(thing_of[inv], np.asarray(bottom, np.float32)[inv], rows)
+    bottom = ops.labeled_percentile(rows, inv, k, 95.0).astype(np.float32)
+    base = np.where(thing_of[inv], bottom[inv], rows)
     thing = thing_of[inv].astype(np.float32)
     d = p.w_vertical * base + p.w_thing * thing + p.w_inflate * inflate
     if far:

@@ -17,8 +17,8 @@ from typing import Any
 
 import cv2
 import numpy as np
-from scipy import ndimage as ndi
 
+from . import ops
 from .classic import ClassicParams, classic_segment
 from .coco import PERSON_CATEGORY_ID
 from .errors import BackendUnavailableError
@@ -73,14 +73,14 @@ def person_segment(
     k = max(3, round(min(h, w) / 128)) | 1
     kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))
     mask = cv2.morphologyEx(mask.astype(np.uint8), cv2.MORPH_OPEN, kernel) > 0
-    mask = ndi.binary_fill_holes(mask)
-    comp, n = ndi.label(mask)
+    mask = ops.fill_holes(mask)
+    comp, n = ops.label_components(mask)
     areas = np.bincount(comp.ravel(), minlength=n + 1)
     big = [i for i in range(1, n + 1) if areas[i] >= min_person_frac * h * w]
     # The selfie model assumes a person is in view and paints cats and cups "person" too,
     # but less confidently: a component counts as a person only if its mean probability is
     # high (persons in portraits score > 0.98; chelsea the cat 0.945, a coffee cup 0.86).
-    mean_prob = ndi.mean(prob, labels=comp, index=big) if big else []
+    mean_prob = ops.labeled_mean(prob, comp, big) if big else []
     keep = [i for i, mp in zip(big, np.atleast_1d(mean_prob), strict=True) if mp >= min_confidence]
     rejected = len(big) - len(keep)
     keep = sorted(keep, key=lambda i: -areas[i])[:max_persons]

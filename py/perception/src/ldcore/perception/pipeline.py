@@ -214,8 +214,6 @@ def library_versions() -> dict[str, str]:
 
     out = {"python": platform.python_version(), "numpy": np.__version__, "opencv": cv2.__version__}
     for dist, mod in (
-        ("scipy", "scipy"),
-        ("scikit-image", "skimage"),
         ("pillow", "PIL"),
         ("torch", "torch"),
         ("transformers", "transformers"),

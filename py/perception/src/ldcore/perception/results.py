@@ -7,7 +7,8 @@ from typing import Any
 
 import cv2
 import numpy as np
-from scipy import ndimage as ndi
+
+from . import ops
 
 
 @dataclass
@@ -70,7 +71,7 @@ def fill_from_nearest(labels: np.ndarray, invalid: np.ndarray) -> np.ndarray:
         return labels
     if invalid.all():
         raise ValueError("no valid pixel to fill from")
-    _, (iy, ix) = ndi.distance_transform_edt(invalid, return_indices=True)
+    iy, ix = ops.nearest_valid_index(invalid)
     return labels[iy, ix]
 
 
