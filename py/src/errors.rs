@@ -261,6 +261,20 @@ pub(crate) fn sched_err(err: SchedError, path: Option<&std::path::Path>) -> PyEr
                 details.set_item("by_mm", *by_mm)?;
                 schedule_error("pen change intrudes", Some(arm))?
             }
+            SchedError::PartTooLong {
+                file,
+                moves,
+                max_moves,
+            } => {
+                details.set_item("file", file)?;
+                details.set_item("moves", *moves)?;
+                details.set_item("max_moves", *max_moves)?;
+                let arm = file
+                    .split('.')
+                    .next()
+                    .filter(|a| *a == "left" || *a == "right");
+                schedule_error("part too long", arm)?
+            }
             SchedError::Param { name, .. } => {
                 kwargs.set_item("parameter", *name)?;
                 "ScheduleParameterError"

@@ -291,6 +291,28 @@ impl Schedule {
         ))
     }
 
+    /// The scripts' coordinator address and run id from the optional arguments (default: the
+    /// built-in address, and one random id per schedule).
+    fn sync_and_run_id(
+        &self,
+        sync: Option<&str>,
+        run_id: Option<&str>,
+    ) -> PyResult<(SyncTarget, RunId)> {
+        let target = match sync {
+            None => SyncTarget::default(),
+            Some(s) => SyncTarget::parse(s).ok_or_else(|| {
+                sched_param("sync", format!("must be 'HOST' or 'HOST:PORT', got {s:?}"))
+            })?,
+        };
+        let run_id = match run_id {
+            None => *self.run_id.get_or_init(RunId::random),
+            Some(s) => s
+                .parse::<RunId>()
+                .map_err(|e: String| sched_param("run_id", e))?,
+        };
+        Ok((target, run_id))
+    }
+
     fn arms(&self, py: Python<'_>) -> PyResult<&(Py<ArmTimeline>, Py<ArmTimeline>)> {
         self.arms.get_or_try_init(py, || {
             let (l, r) = self.sampled(py, DEFAULT_DT_S)?;
@@ -451,26 +473,16 @@ impl Schedule {
         py.detach(|| write_bytes(&path, &bytes)).map_err(core_err)
     }
 
-    /// The URScript program of one arm (`"left"` or `"right"`), as `ld-cli run` writes to
-    /// `left.script` / `right.script`; `sync` is where it reaches the handshake coordinator
+    /// The whole URScript program of one arm (`"left"` or `"right"`), uncut: what
+    /// `ld-cli run` writes as `left.001.script` when it fits in one part (see
+    /// `urscript_parts`); `sync` is where it reaches the handshake coordinator
     /// (`python -m ldcore.sync`), `"HOST[:PORT]"` (default `"192.168.1.100:30100"`);
     /// `run_id` (32 hex digits) is the id both scripts of a run carry in their hello (default:
     /// one random id per schedule, the same for both arms).
     #[pyo3(signature = (side, sync=None, run_id=None))]
     fn urscript(&self, side: &str, sync: Option<&str>, run_id: Option<&str>) -> PyResult<String> {
         let side = parse_side(side)?;
-        let target = match sync {
-            None => SyncTarget::default(),
-            Some(s) => SyncTarget::parse(s).ok_or_else(|| {
-                sched_param("sync", format!("must be 'HOST' or 'HOST:PORT', got {s:?}"))
-            })?,
-        };
-        let run_id = match run_id {
-            None => *self.run_id.get_or_init(RunId::random),
-            Some(s) => s
-                .parse::<RunId>()
-                .map_err(|e: String| sched_param("run_id", e))?,
-        };
+        let (target, run_id) = self.sync_and_run_id(sync, run_id)?;
         Ok(ld_sched::urscript::program(
             &self.placement,
             &self.run.schedule.timeline,
@@ -478,6 +490,48 @@ impl Schedule {
             &target,
             run_id,
         ))
+    }
+
+    /// Both arms' programs in parts, as `ld-cli run` writes them to `scripts/`: a dict with
+    /// `files`, `{file name: program text}` (`left.001.script`, ..., then the right arm's),
+    /// and `manifest`, what `scripts.json` holds (run id, plan hash, coordinator, per arm TCP,
+    /// payload, windows and the parts with their moves, sync range, bytes and FNV-1a 64).
+    /// `max_moves_per_part` (default and most 2000, at least 20) bounds each part's motion
+    /// statements; `sync` and `run_id` as for `urscript`. Raises `ScheduleParameterError` for
+    /// a size out of range and `ScheduleError` (`reason == "part too long"`) if an arm moves
+    /// more often than that without stopping anywhere a part could end.
+    #[pyo3(signature = (sync=None, run_id=None, max_moves_per_part=None))]
+    fn urscript_parts<'py>(
+        &self,
+        py: Python<'py>,
+        sync: Option<&str>,
+        run_id: Option<&str>,
+        max_moves_per_part: Option<usize>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let (target, run_id) = self.sync_and_run_id(sync, run_id)?;
+        let max_moves = max_moves_per_part.unwrap_or(ld_sched::urscript::MAX_MOVES_PER_PART);
+        let timeline = &self.run.schedule.timeline;
+        let parts = py
+            .detach(|| {
+                ld_sched::urscript::program_parts_max(
+                    &self.placement,
+                    timeline,
+                    &target,
+                    run_id,
+                    max_moves,
+                )
+            })
+            .map_err(|e| sched_err(e, None))?;
+        let files = PyDict::new(py);
+        for side in Side::BOTH {
+            for part in &parts.arms[side].parts {
+                files.set_item(&part.file, &part.text)?;
+            }
+        }
+        let out = PyDict::new(py);
+        out.set_item("files", files)?;
+        out.set_item("manifest", to_py(py, &parts.manifest())?)?;
+        Ok(out.into_any())
     }
 
     /// One arm's program for a PC-side executor (`ldcore.cell`): a dict with `side`, `tcp`,

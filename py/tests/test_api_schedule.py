@@ -241,6 +241,40 @@ def test_same_run_as_the_cli(plan: ldcore.Plan, sched: ldcore.Schedule, tmp_path
             assert syncs == [ln for ln in whole.splitlines() if ln.startswith("  ld_sync(")]
 
 
+def test_urscript_parts_are_the_clis(
+    plan: ldcore.Plan, sched: ldcore.Schedule, tmp_path: Path
+) -> None:
+    plan.to_mcap(tmp_path / "plan.mcap")
+    out = tmp_path / "run"
+    given = "00112233445566778899aabbccddeeff"
+    run_cli_json(
+        "run", str(tmp_path / "plan.mcap"), "-o", str(out), "--run-id", given,
+        "--max-moves-per-part", "120", "--sync", "10.0.0.7:4000",
+    )  # fmt: skip
+    scripts = out / "scripts"
+    parts = sched.urscript_parts(sync="10.0.0.7:4000", run_id=given, max_moves_per_part=120)
+    assert parts["manifest"] == json.loads((scripts / "scripts.json").read_text())
+    on_disk = sorted(p.name for p in scripts.glob("*.script"))
+    assert sorted(parts["files"]) == on_disk and len(on_disk) > 2, on_disk
+    for name, text in parts["files"].items():
+        assert text == (scripts / name).read_text(), name
+    # the default: parts of at most 2000 moves, the same plan hash as the whole programs
+    whole = sched.urscript_parts(run_id=given)
+    assert whole["manifest"]["max_moves_per_part"] == 2000
+    assert whole["manifest"]["plan_hash"] == parts["manifest"]["plan_hash"]
+    for bad in (0, 19, 2001):
+        with pytest.raises(ScheduleParameterError) as e:
+            sched.urscript_parts(max_moves_per_part=bad)
+        assert e.value.parameter == "max_moves_per_part"
+    # parts of 20 cannot hold a stroke polyline of more moves than that
+    with pytest.raises(ldcore.ScheduleError) as too_long:
+        sched.urscript_parts(max_moves_per_part=20)
+    assert too_long.value.reason == "part too long", too_long.value
+    d = too_long.value.details
+    assert d["max_moves"] == 20 and d["moves"] > 20
+    assert too_long.value.arm == d["file"].split(".")[0]
+
+
 def motions(text: str) -> list[str]:
     """A program's motion statements, comments dropped."""
     lines = (ln.split("#")[0].strip() for ln in text.splitlines())

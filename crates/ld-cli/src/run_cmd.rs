@@ -17,7 +17,7 @@ use ld_core::atomic::write_bytes;
 use ld_core::plan_io::read_plan_within;
 use ld_kin::Side;
 use ld_sched::trace::{JointSeries, TraceParams, write_run_mcap};
-use ld_sched::urscript::{MAX_MOVES_PER_PART, RunId, SyncTarget};
+use ld_sched::urscript::{MAX_MOVES_PER_PART, RunId, SyncTarget, check_max_moves};
 use ld_sched::{Arms, RunParams, SchedError};
 
 use crate::BadInput;
@@ -158,7 +158,8 @@ pub fn run_run(args: &RunArgs, interactive: bool) -> anyhow::Result<()> {
         &args.sync,
         run_id,
         args.max_moves_per_part,
-    );
+    )
+    .map_err(bad)?;
     // the parts in a folder of their own, replaced as a whole: no part of an older run
     // stays beside them
     let scripts_dir = staging.path(SCRIPTS_DIR);
@@ -166,13 +167,6 @@ pub fn run_run(args: &RunArgs, interactive: bool) -> anyhow::Result<()> {
         .map_err(|e| BadInput(format!("cannot create {}: {e}", scripts_dir.display())))?;
     for side in Side::BOTH {
         for part in &scripts.arms[side].parts {
-            if part.moves > args.max_moves_per_part {
-                return Err(BadInput(format!(
-                    "{} has {} moves, more than {}: no place where the arm stops to cut it",
-                    part.file, part.moves, args.max_moves_per_part
-                ))
-                .into());
-            }
             write_bytes(&scripts_dir.join(&part.file), part.text.as_bytes())?;
         }
     }
@@ -281,14 +275,12 @@ pub fn run_run(args: &RunArgs, interactive: bool) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// `--max-moves-per-part`: 20 to [`MAX_MOVES_PER_PART`].
+/// `--max-moves-per-part`: a whole number in ld-sched's range ([`check_max_moves`]).
 fn parse_max_moves(s: &str) -> Result<usize, String> {
-    match s.parse::<usize>() {
-        Ok(n) if (20..=MAX_MOVES_PER_PART).contains(&n) => Ok(n),
-        _ => Err(format!(
-            "expected a whole number from 20 to {MAX_MOVES_PER_PART}"
-        )),
-    }
+    let n = s
+        .parse::<usize>()
+        .map_err(|_| format!("expected a whole number, got {s:?}"))?;
+    check_max_moves(n).map_err(|e| e.to_string())
 }
 
 fn plan_summary_is_null(summary: &serde_json::Value) -> bool {

@@ -71,6 +71,19 @@ pub enum SchedError {
         /// What is wrong.
         reason: String,
     },
+    /// An arm's program cannot be cut into parts of the requested size: it moves more often
+    /// than that without stopping where a part could end.
+    #[error(
+        "{file} has {moves} moves, more than {max_moves}: no place where the arm stops to cut it"
+    )]
+    PartTooLong {
+        /// The part's file name (`left.003.script`).
+        file: String,
+        /// Its motion statements.
+        moves: usize,
+        /// The most a part may hold.
+        max_moves: usize,
+    },
     /// Verification found the arms (or an arm and the table/canvas) closer than allowed.
     #[error(
         "unsafe run: {what} {distance_mm:.1} mm apart (required {required_mm:.1} mm) at t = {time_s:.3} s, near world ({x:.3}, {y:.3}, {z:.3}) m; {violations} of the verified samples violate it (after {rounds} rounds of serialising strokes)"

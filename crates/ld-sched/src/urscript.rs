@@ -40,6 +40,7 @@ use ld_kin::{
 };
 use nalgebra::Point3;
 
+use crate::error::{Result, SchedError};
 use crate::handshake::{SyncPoint, sync_points};
 use crate::moves::GRIP_S;
 use crate::program::{ProgramParams, payload_cog_m};
@@ -936,6 +937,24 @@ pub fn program(
 /// report programs failing to load or stream well above a few thousand targets.
 pub const MAX_MOVES_PER_PART: usize = 2000;
 
+/// The fewest motion statements a part may be asked to hold: a part also carries its
+/// preamble and the `movej` it resumes with, so smaller parts would be mostly overhead.
+pub const MIN_MOVES_PER_PART: usize = 20;
+
+/// A requested part size, checked: [`MIN_MOVES_PER_PART`] to [`MAX_MOVES_PER_PART`].
+pub fn check_max_moves(max_moves: usize) -> Result<usize> {
+    if (MIN_MOVES_PER_PART..=MAX_MOVES_PER_PART).contains(&max_moves) {
+        Ok(max_moves)
+    } else {
+        Err(SchedError::Param {
+            name: "max_moves_per_part",
+            reason: format!(
+                "expected a whole number from {MIN_MOVES_PER_PART} to {MAX_MOVES_PER_PART}, got {max_moves}"
+            ),
+        })
+    }
+}
+
 /// Which part of an arm's program one file is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 struct PartOf {
@@ -1066,22 +1085,31 @@ pub fn program_parts(
     program_parts_with(placement, timeline, sync, run_id, MAX_MOVES_PER_PART)
 }
 
-/// [`program_parts`] with parts of at most `max_moves` moves (at most
-/// [`MAX_MOVES_PER_PART`]: a higher one is lowered to it).
+/// [`program_parts`] with parts of at most `max_moves` moves ([`check_max_moves`]).
+///
+/// Fails if `max_moves` is out of range, or if an arm moves more than `max_moves` times
+/// without stopping anywhere a part could end ([`SchedError::PartTooLong`]).
 pub fn program_parts_max(
     placement: &Placement,
     timeline: &Timeline,
     sync: &SyncTarget,
     run_id: RunId,
     max_moves: usize,
-) -> ScriptParts {
-    program_parts_with(
-        placement,
-        timeline,
-        sync,
-        run_id,
-        max_moves.min(MAX_MOVES_PER_PART),
-    )
+) -> Result<ScriptParts> {
+    let max_moves = check_max_moves(max_moves)?;
+    let parts = program_parts_with(placement, timeline, sync, run_id, max_moves);
+    let too_long = Side::BOTH
+        .into_iter()
+        .flat_map(|side| parts.arms[side].parts.iter())
+        .find(|p| p.moves > max_moves);
+    match too_long {
+        Some(p) => Err(SchedError::PartTooLong {
+            file: p.file.clone(),
+            moves: p.moves,
+            max_moves,
+        }),
+        None => Ok(parts),
+    }
 }
 
 fn program_parts_with(
@@ -1685,6 +1713,54 @@ mod tests {
             .filter_map(|x| x.trim().parse().ok())
             .collect();
         std::array::from_fn(|k| v.get(k).copied().unwrap_or(f64::NAN))
+    }
+
+    #[test]
+    fn a_part_size_out_of_range_is_refused() {
+        for ok in [MIN_MOVES_PER_PART, 150, MAX_MOVES_PER_PART] {
+            assert!(matches!(check_max_moves(ok), Ok(n) if n == ok), "{ok}");
+        }
+        let (pl, tl) = (placement(), &scheduled().schedule.timeline);
+        for bad in [0, MIN_MOVES_PER_PART - 1, MAX_MOVES_PER_PART + 1] {
+            let e = program_parts_max(pl, tl, &SyncTarget::default(), ID, bad);
+            assert!(
+                matches!(
+                    e,
+                    Err(SchedError::Param {
+                        name: "max_moves_per_part",
+                        ..
+                    })
+                ),
+                "{bad}: {e:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_program_that_cannot_be_cut_small_enough_is_refused() {
+        // The fixture's strokes are polylines of up to ~55 moves without a stop in between:
+        // parts of 20 cannot hold them, parts of 150 can.
+        let (pl, tl) = (placement(), &scheduled().schedule.timeline);
+        let sync = SyncTarget::default();
+        match program_parts_max(pl, tl, &sync, ID, 20) {
+            Err(SchedError::PartTooLong {
+                file,
+                moves,
+                max_moves,
+            }) => {
+                assert_eq!(max_moves, 20);
+                assert!(moves > 20, "{file}: {moves}");
+                let cut = program_parts_with(pl, tl, &sync, ID, 20);
+                let named = Side::BOTH
+                    .into_iter()
+                    .flat_map(|s| cut.arms[s].parts.iter())
+                    .find(|p| p.file == file);
+                assert_eq!(named.map(|p| p.moves), Some(moves), "{file}");
+            }
+            other => panic!("expected PartTooLong, got {other:?}"),
+        }
+        let fits = program_parts_max(pl, tl, &sync, ID, 150);
+        assert!(fits.is_ok(), "{fits:?}");
     }
 
     #[test]

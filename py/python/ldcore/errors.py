@@ -159,8 +159,10 @@ class ScheduleError(LdError):
 
     ``reason`` says why: ``"plan"`` (no strokes, unusable canvas), ``"no rack slot"`` (a
     colour without a slot in the rack of the arm that draws it), ``"rack in other half"``,
-    ``"pen change intrudes"``, ``"parameter"`` (see :class:`ScheduleParameterError`) or
-    ``"unsafe"`` (verification still finds the arms too close after the allowed rounds);
+    ``"pen change intrudes"``, ``"parameter"`` (see :class:`ScheduleParameterError`),
+    ``"unsafe"`` (verification still finds the arms too close after the allowed rounds) or
+    ``"part too long"`` (an arm moves more often than a script part may hold without
+    stopping where the part could end; ``details``: ``file``, ``moves``, ``max_moves``);
     ``arm`` is ``"left"`` / ``"right"`` when one arm is concerned, ``stroke`` the (first)
     stroke concerned, and ``details`` a dict of the remaining figures of the Rust error (e.g.
     ``distance_mm``, ``required_mm``, ``time_s``, ``point_m`` for ``"unsafe"``).
