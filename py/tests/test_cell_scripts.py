@@ -305,6 +305,50 @@ def test_the_command_line_plays_a_run_folder(
     assert any("run complete" in line for line in log), log
 
 
+class BlockingStderr:
+    """A stderr that takes text but blocks on flush until released (a stopped terminal)."""
+
+    def __init__(self) -> None:
+        self.release = threading.Event()
+        self.text: list[str] = []
+
+    def write(self, text: str) -> int:
+        self.text.append(text)
+        return len(text)
+
+    def flush(self) -> None:
+        self.release.wait()
+
+    def isatty(self) -> bool:
+        return False
+
+
+def test_a_blocked_stderr_never_holds_up_the_run(
+    tmp_path: Path, cleanup: list[object], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    sync_port = free_port()
+    folder = run_dir(tmp_path, {"left": 2, "right": 1}, sync_port)
+    f = fakes(folder, sync_port)
+    cleanup.extend(f.values())
+    stderr = BlockingStderr()
+    monkeypatch.setattr("sys.stderr", stderr)
+    result: list[int] = []
+    args = cli_args(folder, f["left"].port, "--poll", "0.02")
+    main = threading.Thread(target=lambda: result.append(runner.main(args)), daemon=True)
+    main.start()
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline and not (
+        len(loads(f["left"])) == 2 and len(loads(f["right"])) == 1
+    ):
+        time.sleep(0.02)
+    # every part was loaded while stderr was blocked: the log (default: a LogWriter) waited
+    assert len(loads(f["left"])) == 2 and len(loads(f["right"])) == 1, "the run waited for stderr"
+    stderr.release.set()
+    main.join(timeout=20)
+    assert result == [0]
+    assert any("ldcore.sync" in t for t in stderr.text), "the log reached stderr in the end"
+
+
 @pytest.mark.parametrize(
     ("spoil", "message"),
     [

@@ -47,6 +47,7 @@ from ldcore.sync import (
     DEFAULT_PART_TIMEOUT_S,
     DEFAULT_TIMEOUT_S,
     Coordinator,
+    LogWriter,
     Progress,
     ScriptRun,
     find_manifest,
@@ -329,13 +330,27 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--part-timeout", type=float, default=DEFAULT_PART_TIMEOUT_S)
 
 
-def main(args: argparse.Namespace, log: Log = log_to_stderr) -> int:
-    """0 when both arms played every part, 1 when stopped, 2 for bad input (nothing sent)."""
+def main(args: argparse.Namespace, log: Log | None = None) -> int:
+    """0 when both arms played every part, 1 when stopped, 2 for bad input (nothing sent).
+
+    ``log`` defaults to a :class:`~ldcore.sync.LogWriter` on stderr: the coordinator runs in
+    this process and logs every wait, so a stderr that blocks must not hold up its replies.
+    """
     try:
         run, parts = plan_parts(args.run_dir, args.remote_dir, args.suffix)
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
+    if log is not None:
+        return _run(args, run, parts, log)
+    writer = LogWriter(sys.stderr)
+    try:
+        return _run(args, run, parts, writer)
+    finally:
+        writer.close()
+
+
+def _run(args: argparse.Namespace, run: ScriptRun, parts: dict[str, list[Part]], log: Log) -> int:
     server: Coordinator | None = None
     progress: Progress | None = None
     dashboards: dict[str, Dashboard] = {}
