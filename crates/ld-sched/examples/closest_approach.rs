@@ -9,20 +9,15 @@
 //! The left arm is blue, the right arm orange (darker: further from the viewer), the pens
 //! dark, the paper white; a red ring marks the midpoint of the closest pair. It prints the
 //! closest approach (distance, time, which shapes) on stdout.
-#![allow(
-    missing_docs,
-    clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::print_stdout
-)]
+#![allow(missing_docs, clippy::print_stdout)]
 
-use std::path::Path;
+mod common;
 
+use common::{Scheduled, or_exit, schedule_both};
 use image::{Rgb, RgbImage};
-use ld_kin::{Cell, Placement, Side};
+use ld_kin::Side;
 use ld_sched::body::ArmBody;
 use ld_sched::capsules::{Capsule, Cuboid};
-use ld_sched::{Arms, RunParams};
 use nalgebra::Vector3;
 
 /// A view: which world axes run right and up in the picture, and towards the viewer.
@@ -144,16 +139,11 @@ fn main() {
         eprintln!("usage: closest_approach PLAN OUT.png [CELL.toml]");
         std::process::exit(2);
     };
-    let cell = match rest.first() {
-        Some(p) => Cell::from_toml_str(&std::fs::read_to_string(p).unwrap()).unwrap(),
-        None => Cell::default(),
-    };
-    let placement = Placement::new(&cell).unwrap();
-    let plan = ld_core::plan_io::read_plan(Path::new(plan)).unwrap();
-    let mut params = RunParams::for_placement(&placement);
-    params.arms = Arms::Both;
-    params.single_arm = false;
-    let run = ld_sched::run(&plan, &placement, &params).unwrap();
+    let Scheduled {
+        cell,
+        placement,
+        run,
+    } = or_exit(schedule_both(plan, rest.first().map(String::as_str)));
     let c = &run.report.arm_arm;
     println!(
         "closest approach {:.1} mm at t = {:.2} s: {} (margin {} mm)",
@@ -213,6 +203,6 @@ fn main() {
     // the paper seen edge-on: 2 mm thick
     let paper_front = [[wfc.x, wfc.x + wm], [wfc.z - 0.002, wfc.z]];
     render(&mut img, 710, &front, &solids, paper_front, c.point_m);
-    img.save(out).unwrap();
+    or_exit(img.save(out).map_err(|e| format!("{out}: {e}")));
     println!("wrote {out}");
 }

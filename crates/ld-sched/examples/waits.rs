@@ -6,19 +6,15 @@
 //! ```sh
 //! cargo run --release -p ld-sched --example waits -- PLAN [CELL.toml] [--list]
 //! ```
-#![allow(
-    missing_docs,
-    clippy::unwrap_used,
-    clippy::expect_used,
-    clippy::print_stdout
-)]
+#![allow(missing_docs, clippy::print_stdout)]
+
+mod common;
 
 use std::collections::BTreeMap;
-use std::path::Path;
 
-use ld_kin::{Cell, Placement, Side};
+use common::{Scheduled, or_exit, schedule_both};
+use ld_kin::Side;
 use ld_sched::timeline::{Activity, ArmTimeline};
-use ld_sched::{Arms, RunParams};
 use nalgebra::Point3;
 
 /// The activity's name without its fields.
@@ -45,16 +41,9 @@ fn main() {
         std::process::exit(2);
     };
     let list = args.iter().any(|a| a == "--list");
-    let cell = match args.get(2).filter(|a| *a != "--list") {
-        Some(p) => Cell::from_toml_str(&std::fs::read_to_string(p).unwrap()).unwrap(),
-        None => Cell::default(),
-    };
-    let placement = Placement::new(&cell).unwrap();
-    let plan = ld_core::plan_io::read_plan(Path::new(plan)).unwrap();
-    let mut params = RunParams::for_placement(&placement);
-    params.arms = Arms::Both;
-    params.single_arm = false;
-    let run = ld_sched::run(&plan, &placement, &params).unwrap();
+    let cell_path = args.get(2).filter(|a| *a != "--list");
+    let Scheduled { placement, run, .. } =
+        or_exit(schedule_both(plan, cell_path.map(String::as_str)));
     let timeline = &run.schedule.timeline;
     let canvas_from_world = placement.world_from_canvas().inverse();
     let tip_mm = |side: Side, t: f64| {
