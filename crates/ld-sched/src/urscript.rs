@@ -267,6 +267,15 @@ impl<'a> Program<'a> {
         self.moves += 1;
     }
 
+    /// A motion statement to `q` with blend radius `r_m` was written; a move that stops at its
+    /// target (`r_m` = 0) is a place the program may be cut.
+    fn moved_blending(&mut self, q: Joints, r_m: f64) {
+        self.moved(q);
+        if r_m == 0.0 {
+            self.cut_here(false);
+        }
+    }
+
     /// Records that the program may be cut here.
     fn cut_here(&mut self, between_segments: bool) {
         self.cuts.push(Cut {
@@ -444,10 +453,7 @@ impl<'a> Program<'a> {
                         "  movel({}, a={LIN_ACCEL_M_S2:.3}, v={v:.4}, r={r:.4})",
                         pose_str(pose)
                     ));
-                    self.moved(*q);
-                    if *r == 0.0 {
-                        self.cut_here(false);
-                    }
+                    self.moved_blending(*q, *r);
                 }
                 Stmt::Joint { q, pose, v, r } => {
                     let accel = self.accel;
@@ -463,10 +469,7 @@ impl<'a> Program<'a> {
                             joints_str(q)
                         ));
                     }
-                    self.moved(*q);
-                    if *r == 0.0 {
-                        self.cut_here(false);
-                    }
+                    self.moved_blending(*q, *r);
                 }
                 Stmt::Sync(p) => {
                     self.sync_call(p);
