@@ -184,3 +184,12 @@ def test_the_sidecar_imports_neither_scipy_nor_scikit_image() -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "", f"imported: {out.stdout.strip()[:200]}"
+
+
+def test_opencv_without_contrib_names_the_fix(monkeypatch: pytest.MonkeyPatch) -> None:
+    from ldcore.perception.errors import BackendUnavailableError
+
+    monkeypatch.delattr(cv2, "ximgproc")
+    lab = np.zeros((8, 8, 3), np.float32)
+    with pytest.raises(BackendUnavailableError, match="pip install opencv-contrib-python-headless"):
+        ops.slic_superpixels(lab, 4, 10.0)

@@ -12,6 +12,15 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from .errors import BackendUnavailableError
+
+CONTRIB_MISSING = (
+    "classic: OpenCV without its contrib modules (no cv2.ximgproc for SLIC); another OpenCV "
+    "wheel shadows opencv-contrib-python-headless: pip uninstall opencv-python "
+    "opencv-python-headless opencv-contrib-python-headless, then "
+    "pip install opencv-contrib-python-headless"
+)
+
 # SLIC: the iteration count and the connectivity rule of scikit-image's defaults
 # (``max_num_iter=10``, segments under half the mean size merged into a neighbour).
 SLIC_ITERATIONS = 10
@@ -28,6 +37,8 @@ def slic_superpixels(lab: np.ndarray, n_segments: int, compactness: float) -> np
     h, w = lab.shape[:2]
     if h == 0 or w == 0:
         raise ValueError("an empty image has no superpixels")
+    if not hasattr(cv2, "ximgproc"):
+        raise BackendUnavailableError(CONTRIB_MISSING)
     region_px = max(2, round(float(np.sqrt(h * w / max(n_segments, 1)))))
     slic = cv2.ximgproc.createSuperpixelSLIC(
         np.ascontiguousarray(lab, dtype=np.float32),
