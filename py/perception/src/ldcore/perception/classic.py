@@ -40,7 +40,7 @@ class ClassicParams:
     """Tuning of the classic segmentation (defaults chosen on portraits and landscapes)."""
 
     work_side: int = WORK_SIDE
-    n_superpixels: int = 300
+    n_superpixels: int = 300  # the saliency's geodesic distances cost O(n^3): keep it <= ~600
     compactness: float = 10.0
     # Merge until the cheapest merge costs more than this (Ward cost per image pixel,
     # CIELAB units squared, scaled by the boundary factor), ...
