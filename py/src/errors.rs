@@ -262,6 +262,7 @@ pub(crate) fn sched_err(err: SchedError, path: Option<&std::path::Path>) -> PyEr
                 schedule_error("pen change intrudes", Some(arm))?
             }
             SchedError::PartTooLong {
+                arm,
                 file,
                 moves,
                 max_moves,
@@ -269,11 +270,7 @@ pub(crate) fn sched_err(err: SchedError, path: Option<&std::path::Path>) -> PyEr
                 details.set_item("file", file)?;
                 details.set_item("moves", *moves)?;
                 details.set_item("max_moves", *max_moves)?;
-                let arm = file
-                    .split('.')
-                    .next()
-                    .filter(|a| *a == "left" || *a == "right");
-                schedule_error("part too long", arm)?
+                schedule_error("part too long", Some(arm))?
             }
             SchedError::Param { name, .. } => {
                 kwargs.set_item("parameter", *name)?;

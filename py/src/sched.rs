@@ -300,9 +300,9 @@ impl Schedule {
     ) -> PyResult<(SyncTarget, RunId)> {
         let target = match sync {
             None => SyncTarget::default(),
-            Some(s) => SyncTarget::parse(s).ok_or_else(|| {
-                sched_param("sync", format!("must be 'HOST' or 'HOST:PORT', got {s:?}"))
-            })?,
+            Some(s) => s
+                .parse::<SyncTarget>()
+                .map_err(|e: String| sched_param("sync", e))?,
         };
         let run_id = match run_id {
             None => *self.run_id.get_or_init(RunId::random),

@@ -77,6 +77,8 @@ pub enum SchedError {
         "{file} has {moves} moves, more than {max_moves}: no place where the arm stops to cut it"
     )]
     PartTooLong {
+        /// `left` or `right`.
+        arm: String,
         /// The part's file name (`left.003.script`).
         file: String,
         /// Its motion statements.

@@ -1103,10 +1103,11 @@ pub fn program_parts_max(
     let parts = program_parts_with(placement, timeline, sync, run_id, max_moves);
     let too_long = Side::BOTH
         .into_iter()
-        .flat_map(|side| parts.arms[side].parts.iter())
-        .find(|p| p.moves > max_moves);
+        .flat_map(|side| parts.arms[side].parts.iter().map(move |p| (side, p)))
+        .find(|(_, p)| p.moves > max_moves);
     match too_long {
-        Some(p) => Err(SchedError::PartTooLong {
+        Some((side, p)) => Err(SchedError::PartTooLong {
+            arm: side.name().to_string(),
             file: p.file.clone(),
             moves: p.moves,
             max_moves,
@@ -1750,6 +1751,7 @@ mod tests {
                 file,
                 moves,
                 max_moves,
+                ..
             }) => {
                 assert_eq!(max_moves, 20);
                 assert!(moves > 20, "{file}: {moves}");
