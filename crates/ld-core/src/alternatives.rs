@@ -13,7 +13,7 @@ use crate::seeds::SlicWorkspace;
 pub const ALTERNATIVE_SEEDS: usize = 3;
 
 /// The pixels of every superpixel, indexed by (prediction rank, seed index).
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct Superpixels {
     /// First global superpixel of each prediction.
     first: Vec<usize>,

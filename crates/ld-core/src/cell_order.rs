@@ -123,8 +123,13 @@ pub struct Visit {
     pub reversed: bool,
 }
 
+/// The distance between two points, rounded to f32 as `f32::hypot` rounds it (computed in
+/// f64 and rounded once, which is how glibc's `hypotf` computes it, without its call: the
+/// tour evaluates it millions of times).
+#[inline]
 fn dist(a: [f32; 2], b: [f32; 2]) -> f64 {
-    f64::from((a[0] - b[0]).hypot(a[1] - b[1]))
+    let (dx, dy) = (f64::from(a[0] - b[0]), f64::from(a[1] - b[1]));
+    f64::from((dx * dx + dy * dy).sqrt() as f32)
 }
 
 /// Pen-up travel (px) of drawing `visits` in order, starting with the pen at `entry` (no
@@ -294,9 +299,68 @@ impl Tour<'_> {
     }
 }
 
+/// The most strokes one tour is searched over whole. A longer run of one cell (N in the tens
+/// of thousands puts hundreds of strokes in a cell) is cut into pieces of at most
+/// [`TOUR_PIECE_STROKES`] that follow a Hilbert curve over the strokes' centres — each piece
+/// a compact patch of the cell, next to the one before — and each piece is toured, entered
+/// from where the one before left the pen: the search (quadratic in the strokes it orders)
+/// then grows linearly with N. Plans of a few thousand strokes have shorter runs (at most 82
+/// on the demo photo at N = 2,000) and are toured whole.
+pub const MAX_TOUR_STROKES: usize = 128;
+
+/// The most strokes of one piece of a run longer than [`MAX_TOUR_STROKES`].
+pub const TOUR_PIECE_STROKES: usize = 64;
+
+/// Cells per side of the grid the Hilbert curve of a long run's pieces walks.
+const HILBERT_SIDE: u32 = 1 << 10;
+
+/// The index along a Hilbert curve over a `HILBERT_SIDE` grid of cell (x, y).
+fn hilbert_index(mut x: u32, mut y: u32) -> u64 {
+    let mut d = 0u64;
+    let mut s = HILBERT_SIDE / 2;
+    while s > 0 {
+        let rx = u32::from(x & s > 0);
+        let ry = u32::from(y & s > 0);
+        d += u64::from(s) * u64::from(s) * u64::from((3 * rx) ^ ry);
+        if ry == 0 {
+            if rx == 1 {
+                x = HILBERT_SIDE - 1 - x;
+                y = HILBERT_SIDE - 1 - y;
+            }
+            std::mem::swap(&mut x, &mut y);
+        }
+        s /= 2;
+    }
+    d
+}
+
+/// The strokes of a long run (indices) in the order of a Hilbert curve over their centres.
+fn hilbert_order(strokes: &[TourStroke]) -> Vec<usize> {
+    let (mut lo, mut hi) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
+    for s in strokes {
+        for k in 0..2 {
+            lo[k] = lo[k].min(s.centre[k]);
+            hi[k] = hi[k].max(s.centre[k]);
+        }
+    }
+    let span = (hi[0] - lo[0]).max(hi[1] - lo[1]).max(1e-6);
+    let cell = |v: f32, k: usize| {
+        (((v - lo[k]) / span) * (HILBERT_SIDE - 1) as f32).clamp(0.0, (HILBERT_SIDE - 1) as f32)
+            as u32
+    };
+    let mut order: Vec<(u64, usize)> = strokes
+        .iter()
+        .enumerate()
+        .map(|(i, s)| (hilbert_index(cell(s.centre[0], 0), cell(s.centre[1], 1)), i))
+        .collect();
+    order.sort_unstable();
+    order.into_iter().map(|(_, i)| i).collect()
+}
+
 /// The tour of one cell's strokes, given in raster order, with the pen starting at `entry`
 /// (the end of the stroke drawn before; `None` for the first stroke of a plan). `width_px`
-/// scales the turn penalty ([`TURN_WEIGHT_WIDTHS`]).
+/// scales the turn penalty ([`TURN_WEIGHT_WIDTHS`]). Runs longer than [`MAX_TOUR_STROKES`]
+/// are toured piece by piece ([`TOUR_PIECE_STROKES`]).
 ///
 /// Guarantee: the tour's pen-up travel ([`travel_px`]) is never longer than the raster
 /// order's (the raster order itself is returned when no tour found is shorter).
@@ -307,6 +371,44 @@ pub fn tour(strokes: &[TourStroke], entry: Option<[f32; 2]>, width_px: f32) -> V
             reversed: false,
         })
         .collect();
+    if strokes.len() <= MAX_TOUR_STROKES {
+        return tour_whole(strokes, entry, width_px, raster);
+    }
+    let along = hilbert_order(strokes);
+    let pieces = strokes.len().div_ceil(TOUR_PIECE_STROKES);
+    let size = strokes.len().div_ceil(pieces);
+    let mut visits = Vec::with_capacity(strokes.len());
+    let mut pen = entry;
+    for piece in along.chunks(size) {
+        let geometry: Vec<TourStroke> = piece.iter().map(|&i| strokes[i]).collect();
+        let local: Vec<Visit> = (0..piece.len())
+            .map(|stroke| Visit {
+                stroke,
+                reversed: false,
+            })
+            .collect();
+        for v in tour_whole(&geometry, pen, width_px, local) {
+            pen = Some(geometry[v.stroke].oriented(v.reversed).end);
+            visits.push(Visit {
+                stroke: piece[v.stroke],
+                ..v
+            });
+        }
+    }
+    if travel_px(strokes, &visits, entry) <= travel_px(strokes, &raster, entry) {
+        visits
+    } else {
+        raster
+    }
+}
+
+/// [`tour`] searched over the whole of `strokes` (`raster`: their visits in raster order).
+fn tour_whole(
+    strokes: &[TourStroke],
+    entry: Option<[f32; 2]>,
+    width_px: f32,
+    raster: Vec<Visit>,
+) -> Vec<Visit> {
     if strokes.len() < 2 && entry.is_none() {
         return raster;
     }
@@ -519,6 +621,44 @@ mod tests {
             .count();
         assert!(scan_steps <= 3, "{scan_steps} scan-line steps: {t:?}");
         assert!((travel_px(&strokes, &t, None) - 150.0).abs() < 1e-3);
+    }
+
+    #[test]
+    fn a_long_run_is_toured_in_pieces_and_still_beats_raster() {
+        // 700 short strokes scattered over a cell, in raster order: toured piece by piece
+        // along the Hilbert curve, every stroke once, far less travel than the raster order.
+        let mut rng = crate::rng::Rng::new(3, 0);
+        let mut strokes: Vec<TourStroke> = (0..700)
+            .map(|_| {
+                let (x, y) = (rng.unit_f64() as f32 * 200.0, rng.unit_f64() as f32 * 200.0);
+                seg(x, y, x + 5.0, y + 2.0)
+            })
+            .collect();
+        strokes.sort_by(|a, b| {
+            a.start[1]
+                .total_cmp(&b.start[1])
+                .then(a.start[0].total_cmp(&b.start[0]))
+        });
+        let raster: Vec<Visit> = (0..strokes.len())
+            .map(|stroke| Visit {
+                stroke,
+                reversed: false,
+            })
+            .collect();
+        let t = tour(&strokes, Some([0.0, 0.0]), 6.0);
+        assert!(is_perm(&t, strokes.len()));
+        let (tt, rt) = (
+            travel_px(&strokes, &t, Some([0.0, 0.0])),
+            travel_px(&strokes, &raster, Some([0.0, 0.0])),
+        );
+        assert!(tt < 0.5 * rt, "tour {tt} px vs raster {rt} px");
+        // The Hilbert curve visits each cell of its grid once.
+        let mut seen: Vec<u64> = (0..64)
+            .flat_map(|x| (0..64).map(move |y| hilbert_index(x * 16, y * 16)))
+            .collect();
+        seen.sort_unstable();
+        seen.dedup();
+        assert_eq!(seen.len(), 64 * 64);
     }
 
     fn arb_cell() -> impl Strategy<Value = (Vec<TourStroke>, Option<[f32; 2]>)> {

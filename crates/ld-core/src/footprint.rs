@@ -44,7 +44,12 @@ impl Footprint {
         };
         mask.fill_path(&path, FillRule::Winding, true, Transform::identity());
         let (ox, oy) = (x0 as usize, y0 as usize);
-        let mut fp = Self::default();
+        // Counted first, so that the footprints a plan keeps hold no spare capacity.
+        let count = mask.data().iter().filter(|&&a| a > 0).count();
+        let mut fp = Self {
+            pixels: Vec::with_capacity(count),
+            coverage: Vec::with_capacity(count),
+        };
         for (row, line) in mask.data().chunks_exact(w as usize).enumerate() {
             let base = (oy + row) * canvas_w + ox;
             for (col, &a) in line.iter().enumerate() {

@@ -57,6 +57,7 @@ pub mod evaluation;
 pub mod footprint;
 pub mod frames;
 pub mod gcode;
+mod layers;
 pub mod limits;
 mod mcap_fields;
 pub mod metrics;

@@ -13,7 +13,7 @@ use crate::palette::Palette;
 use crate::reference::Reference;
 use crate::render::{Canvas, RgbImage};
 use crate::seeds::Seed;
-use crate::strokes::{StrokeColor, StrokeParams, free_index, grow_stroke, stroke_color};
+use crate::strokes::{FreePalette, StrokeColor, StrokeParams, grow_stroke, stroke_color};
 use crate::variants::{
     ALL_SHAPES, Candidate, FIRST_SHAPES, FitContext, PenColor, Shape, best_variant,
 };
@@ -85,7 +85,7 @@ pub enum Painter<'a> {
 impl Painter<'_> {
     /// Makes and paints the stroke of one seed. Free colours (no palette) are collected in
     /// `free_palette` in order of first use.
-    pub fn place(&mut self, at: SeedPlace, free_palette: &mut Vec<[u8; 3]>) -> Placed {
+    pub fn place(&mut self, at: SeedPlace, free_palette: &mut FreePalette) -> Placed {
         let seed = (at.seed.x, at.seed.y);
         match self {
             Painter::Plain {
@@ -274,7 +274,7 @@ impl Fitter<'_> {
     /// and its alternatives — else a dot that changes nothing, else the least harmful of the
     /// above, of every shape from every pixel of the superpixel that keeps the stroke's place
     /// and of a dot there in every palette colour.
-    fn place(&mut self, at: SeedPlace, free_palette: &mut Vec<[u8; 3]>) -> Placed {
+    fn place(&mut self, at: SeedPlace, free_palette: &mut FreePalette) -> Placed {
         let seed = (at.seed.x, at.seed.y);
         let best = self.fit(at);
         match best.as_ref().map(|(c, _)| c.delta) {
@@ -296,9 +296,7 @@ impl Fitter<'_> {
             };
         };
         self.canvas.paint(&c.footprint, c.rgb);
-        let index = c
-            .palette_index
-            .unwrap_or_else(|| free_index(free_palette, c.rgb));
+        let index = c.palette_index.unwrap_or_else(|| free_palette.index(c.rgb));
         Placed {
             points: c.points,
             color: StrokeColor { index, rgb: c.rgb },
@@ -401,7 +399,7 @@ mod tests {
             seed: s.seed,
             depth_bin: f.rules.hist.bin(0.5),
         };
-        f.place(at, &mut Vec::new())
+        f.place(at, &mut FreePalette::default())
     }
 
     #[test]

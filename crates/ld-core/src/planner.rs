@@ -32,7 +32,7 @@ use crate::refine::{RefineBudget, RefinedStroke, refine};
 use crate::render::{RgbImage, render_in_order, snapshot_counts};
 use crate::scene::Scene;
 use crate::seeds::{Seed, SlicParams, SlicWorkspace, seed_counts};
-use crate::strokes::{StrokeParams, free_index, make_stroke};
+use crate::strokes::{FreePalette, StrokeParams, make_stroke};
 use crate::variants::FitContext;
 
 /// A stage of planning, for progress reporting.
@@ -90,19 +90,30 @@ pub fn group_colors_in_frames(strokes: &[Stroke], order: &mut [usize]) {
     }
 }
 
-/// The fitted strokes in drawing order (`strokes`, drawn as `perm` orders `fitted`): a stroke
-/// the cell tour reversed gets its points reversed and their footprint with them, so that the
-/// painting is exactly what the plan's strokes render to.
+/// The fitted strokes in drawing order (`strokes`, drawn as `perm` orders `fitted`), moved
+/// (their footprints are the largest thing a plan keeps): a stroke the cell tour reversed gets
+/// its points reversed and their footprint with them, so that the painting is exactly what the
+/// plan's strokes render to.
 fn fitted_in_order(
-    fitted: &[RefinedStroke],
+    fitted: Vec<RefinedStroke>,
     perm: &[usize],
     strokes: &[Stroke],
     (w, h): (usize, usize),
 ) -> Vec<RefinedStroke> {
-    perm.iter()
+    let mut place = vec![0; fitted.len()];
+    for (k, &i) in perm.iter().enumerate() {
+        place[i] = k;
+    }
+    let mut ordered: Vec<(usize, RefinedStroke)> = fitted
+        .into_iter()
+        .enumerate()
+        .map(|(i, r)| (place[i], r))
+        .collect();
+    ordered.sort_unstable_by_key(|(k, _)| *k);
+    ordered
+        .into_iter()
         .zip(strokes)
-        .map(|(&i, s)| {
-            let mut r = fitted[i].clone();
+        .map(|((_, mut r), s)| {
             if r.points != s.points {
                 r.points.clone_from(&s.points);
                 r.footprint = Footprint::of(&r.points, s.width_px, w, h);
@@ -130,10 +141,19 @@ pub fn plan_scene(
             .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
         (photo, seeded)
     });
-    let photo = photo?;
+    let (photo, mut seeded) = (photo?, seeded);
     let framed = frames_stage(scene, params, &seeded.seeds);
     let as_grown = painted_as_grown(params);
-    let mut grown = strokes_stage(scene, params, &photo, &seeded, &framed, as_grown, progress)?;
+    let superpixels = seeded.superpixels.take();
+    let mut grown = strokes_stage(
+        scene,
+        params,
+        &photo,
+        (&seeded, superpixels),
+        &framed,
+        as_grown,
+        progress,
+    )?;
     let mut finished = if as_grown {
         grown.into_finished()
     } else {
@@ -142,7 +162,7 @@ pub fn plan_scene(
         let ordered = order_stage(params, &grown.keys, canvas, layered);
         progress(Stage::Render, 0, 1);
         let mut strokes = ordered.strokes;
-        let refined = refine_stage(&grown, &ordered.perm, scene, params, &mut strokes);
+        let refined = refine_stage(&mut grown, &ordered.perm, scene, params, &mut strokes);
         let capped = overdraw_stage(params, canvas, strokes);
         let rendered = render_stage(canvas, &capped.strokes)?;
         Finished {
@@ -202,8 +222,9 @@ fn palette_stage(scene: &Scene, params: &PlanParams) -> Result<PhotoStage> {
 struct SeedStage {
     preds: Vec<Prediction>,
     counts: Vec<usize>,
-    /// The superpixels the seeds are the centroids of.
-    slic: SlicWorkspace,
+    /// The pixels of the superpixels the seeds are the centroids of (fitted strokes move
+    /// within them; plain strokes need none).
+    superpixels: Option<Superpixels>,
     /// Per prediction, its seeds.
     seeds: Vec<Vec<Seed>>,
 }
@@ -238,10 +259,13 @@ fn seeds_stage(
         seeds.push(slic.seeds(&lab, rank as u32, &p.pixels, k, slic_params));
         progress(Stage::Seeds, rank + 1, preds.len());
     }
+    // The workspace (three numbers a pixel) goes once the superpixels are collected.
+    let superpixels = (params.stroke_method == StrokeMethod::Fitted)
+        .then(|| Superpixels::collect(&slic, w * h, &counts));
     SeedStage {
         preds,
         counts,
-        slic,
+        superpixels,
         seeds,
     }
 }
@@ -292,7 +316,7 @@ struct StrokeStage<'a> {
     /// The strokes as refinement sees them (fitted strokes; empty for plain ones).
     fitted: Vec<RefinedStroke>,
     /// Free colours in order of first use (no palette).
-    free_palette: Vec<[u8; 3]>,
+    free_palette: FreePalette,
     /// Snapshots taken while growing (when the grown painting is the final one).
     snapshots: Vec<(usize, RgbImage)>,
 }
@@ -303,18 +327,18 @@ fn strokes_stage<'a>(
     scene: &'a Scene,
     params: &PlanParams,
     photo: &'a PhotoStage,
-    seeded: &SeedStage,
+    (seeded, superpixels): (&SeedStage, Option<Superpixels>),
     framed: &FrameStage,
     snapshots_as_grown: bool,
     progress: &mut dyn FnMut(Stage, usize, usize),
 ) -> Result<StrokeStage<'a>> {
     let n = params.n;
     let mut grown = StrokeStage {
-        painter: painter_for(scene, params, photo, seeded, framed.hist)?,
+        painter: painter_for(scene, params, photo, superpixels, framed.hist)?,
         strokes: Vec::with_capacity(n),
         keys: Vec::with_capacity(n),
         fitted: Vec::new(),
-        free_palette: Vec::new(),
+        free_palette: FreePalette::default(),
         snapshots: Vec::new(),
     };
     let shot_counts = snapshot_counts(n);
@@ -353,7 +377,7 @@ fn painter_for<'a>(
     scene: &'a Scene,
     params: &PlanParams,
     photo: &'a PhotoStage,
-    seeded: &SeedStage,
+    superpixels: Option<Superpixels>,
     hist: DepthHistogram,
 ) -> Result<Painter<'a>> {
     let (w, h) = (scene.width_px, scene.height_px);
@@ -375,7 +399,7 @@ fn painter_for<'a>(
                 stroke: sp,
                 pen: None,
             },
-            superpixels: Superpixels::collect(&seeded.slic, w * h, &seeded.counts),
+            superpixels: superpixels.unwrap_or_default(),
             rules: FrameRules {
                 depth: &scene.depth,
                 hist,
@@ -486,14 +510,14 @@ struct RefineStage {
     /// The palette refit to where its colours show, when it moved.
     refit_palette: Option<Palette>,
     /// Free colours in order of first use in the refined strokes (no palette).
-    free_palette: Vec<[u8; 3]>,
+    free_palette: FreePalette,
 }
 
 /// Refines the fitted strokes in their drawing order (`strokes`, drawn as `perm` orders the
 /// grown ones) and writes the result into `strokes` (the same strokes, in the same order);
 /// `None` for plain strokes and with refinement off.
 fn refine_stage(
-    grown: &StrokeStage,
+    grown: &mut StrokeStage,
     perm: &[usize],
     scene: &Scene,
     params: &PlanParams,
@@ -506,7 +530,8 @@ fn refine_stage(
         return None;
     }
     let canvas = (scene.width_px, scene.height_px);
-    let mut drawn = fitted_in_order(&grown.fitted, perm, strokes, canvas);
+    let fitted = std::mem::take(&mut grown.fitted);
+    let mut drawn = fitted_in_order(fitted, perm, strokes, canvas);
     let budget = RefineBudget {
         passes: params.refine_passes,
         time_cap: Duration::from_secs_f32(params.refine_seconds),
@@ -515,19 +540,17 @@ fn refine_stage(
     };
     let (summary, refit_palette) = refine(
         &f.ctx,
-        &scene.image,
+        (&scene.image, [255; 3]),
         &f.superpixels,
         &f.rules,
         &mut drawn,
         budget,
     );
-    let mut free_palette = Vec::new();
+    let mut free_palette = FreePalette::default();
     for (s, r) in strokes.iter_mut().zip(&drawn) {
         s.points.clone_from(&r.points);
         s.rgb = r.rgb;
-        s.color = r
-            .palette_index
-            .unwrap_or_else(|| free_index(&mut free_palette, r.rgb));
+        s.color = r.palette_index.unwrap_or_else(|| free_palette.index(r.rgb));
     }
     Some(RefineStage {
         summary,
@@ -587,7 +610,7 @@ struct Finished {
     /// What refinement did (`None` when it did not run).
     refined: Option<RefineStage>,
     /// Free colours of the grown strokes in order of first use (no palette).
-    free_palette: Vec<[u8; 3]>,
+    free_palette: FreePalette,
     overdraw_cap: Option<OverdrawCap>,
 }
 
@@ -622,7 +645,9 @@ fn plan_stage(
         Some(r) => (Some(r.summary), r.refit_palette, r.free_palette),
         None => (None, None, finished.free_palette),
     };
-    let palette_colors = refit_palette.or(palette).map_or(free_palette, |p| p.colors);
+    let palette_colors = refit_palette
+        .or(palette)
+        .map_or_else(|| free_palette.into_colors(), |p| p.colors);
     let meta = PlanMeta {
         version: PLAN_VERSION,
         canvas: CanvasSize {

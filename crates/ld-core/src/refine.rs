@@ -17,11 +17,10 @@ use std::time::{Duration, Instant};
 
 use crate::alternatives::{Superpixels, alternative_seeds};
 use crate::color::rgb_u8;
-use crate::footprint::{Footprint, blend, weighted_mean};
+use crate::footprint::Footprint;
+use crate::layers::Layers;
 use crate::painter::{FrameRules, SeedPlace};
-use crate::painting_error::pixel_error;
-use crate::palette::{Palette, Visibility};
-use crate::render::RgbImage;
+use crate::palette::Palette;
 use crate::strokes::StrokeParams;
 use crate::variants::{
     ALL_SHAPES, COLOR_CANDIDATES, Candidate, FitContext, Shape, judge_shapes, shapes,
@@ -67,245 +66,6 @@ pub struct RefineBudget {
     pub keep_pens: bool,
 }
 
-/// The final painting as stacks of strokes per pixel.
-#[derive(Debug)]
-struct Layers<'a> {
-    photo: &'a [u8],
-    image: RgbImage,
-    /// Per pixel, (stroke position, coverage) of every stroke covering it, in drawing order.
-    stacks: Vec<Vec<(u32, u8)>>,
-    rgb: Vec<[u8; 3]>,
-    total: u64,
-}
-
-impl<'a> Layers<'a> {
-    fn new(photo: &'a [u8], width_px: usize, height_px: usize, strokes: &[RefinedStroke]) -> Self {
-        let mut depth = vec![0u16; width_px * height_px];
-        for s in strokes {
-            for &i in &s.footprint.pixels {
-                depth[i as usize] = depth[i as usize].saturating_add(1);
-            }
-        }
-        // Room for a few more strokes on painted pixels, so that refinement rarely reallocates
-        // (unpainted ones allocate only if a stroke comes).
-        let mut stacks: Vec<Vec<(u32, u8)>> = depth
-            .iter()
-            .map(|&d| Vec::with_capacity(if d == 0 { 0 } else { usize::from(d) + 2 }))
-            .collect();
-        for (pos, s) in strokes.iter().enumerate() {
-            for (i, a) in s.footprint.iter() {
-                stacks[i].push((pos as u32, a));
-            }
-        }
-        let rgb: Vec<[u8; 3]> = strokes.iter().map(|s| s.rgb).collect();
-        let mut image = RgbImage::white(width_px, height_px);
-        let mut total = 0u64;
-        for (i, stack) in stacks.iter().enumerate() {
-            let c = composite(stack, &rgb);
-            image.data[i * 3..i * 3 + 3].copy_from_slice(&c);
-            total += u64::from(pixel_error(&c, &photo[i * 3..i * 3 + 3]));
-        }
-        Self {
-            photo,
-            image,
-            stacks,
-            rgb,
-            total,
-        }
-    }
-
-    /// The error change if stroke `pos` (covering `old`) were taken away.
-    fn removal(&self, old: &Footprint, pos: u32) -> i64 {
-        let mut delta = 0i64;
-        for (i, _) in old.iter() {
-            let stack = &self.stacks[i];
-            let (below, above) = split(stack, &self.rgb, pos);
-            if above.iter().any(|e| e.1 == 255) {
-                continue;
-            }
-            let c = lay_all(below, above, &self.rgb);
-            let ph = &self.photo[i * 3..i * 3 + 3];
-            delta += i64::from(pixel_error(&c, ph))
-                - i64::from(pixel_error(&self.image.data[i * 3..i * 3 + 3], ph));
-        }
-        delta
-    }
-
-    /// For each colour, the error change of drawing stroke `pos` as `fp` in that colour once
-    /// the stroke is taken away: with [`Layers::removal`], the change of the whole trial.
-    fn additions(&self, pos: u32, fp: &Footprint, colors: &[[u8; 3]], out: &mut Vec<i64>) {
-        out.clear();
-        out.resize(colors.len(), 0);
-        for (i, a) in fp.iter() {
-            let stack = &self.stacks[i];
-            let (below, above) = split(stack, &self.rgb, pos);
-            if above.iter().any(|e| e.1 == 255) {
-                continue;
-            }
-            let ph = &self.photo[i * 3..i * 3 + 3];
-            let without = i64::from(pixel_error(&lay_all(below, above, &self.rgb), ph));
-            for (d, &c) in out.iter_mut().zip(colors) {
-                let with = lay_all(lay(below, a, c), above, &self.rgb);
-                *d += i64::from(pixel_error(&with, ph)) - without;
-            }
-        }
-    }
-
-    /// Makes stroke `pos` (covering `old`) cover `fp` in colour `rgb`; returns the error change.
-    fn apply(&mut self, old: &Footprint, pos: u32, fp: &Footprint, rgb: [u8; 3]) -> i64 {
-        for (i, _) in old.iter() {
-            self.stacks[i].retain(|e| e.0 != pos);
-        }
-        for (i, a) in fp.iter() {
-            let stack = &mut self.stacks[i];
-            let at = stack.partition_point(|e| e.0 < pos);
-            stack.insert(at, (pos, a));
-        }
-        self.rgb[pos as usize] = rgb;
-        let mut delta = 0i64;
-        let (stacks, rgbs, photo, image) = (&self.stacks, &self.rgb, self.photo, &mut self.image);
-        merge(old, fp, |i| {
-            let c = composite(&stacks[i], rgbs);
-            let ph = &photo[i * 3..i * 3 + 3];
-            let px = &mut image.data[i * 3..i * 3 + 3];
-            delta += i64::from(pixel_error(&c, ph)) - i64::from(pixel_error(px, ph));
-            px.copy_from_slice(&c);
-        });
-        self.total = self.total.wrapping_add_signed(delta);
-        delta
-    }
-
-    fn error_at(&self, i: usize) -> u32 {
-        pixel_error(
-            &self.image.data[i * 3..i * 3 + 3],
-            &self.photo[i * 3..i * 3 + 3],
-        )
-    }
-
-    /// Where each palette colour shows: every stroke's visible share of each pixel (its
-    /// coverage times what the strokes above leave of it).
-    fn visibility(&self, strokes: &[RefinedStroke], k: usize) -> Visibility {
-        let mut v = Visibility::new(k);
-        for (i, stack) in self.stacks.iter().enumerate() {
-            let ph = [
-                self.photo[i * 3],
-                self.photo[i * 3 + 1],
-                self.photo[i * 3 + 2],
-            ];
-            let mut left = 255u32;
-            for &(pos, a) in stack.iter().rev() {
-                let share = u32::from(a) * left / 255;
-                if let Some(c) = strokes[pos as usize].palette_index {
-                    v.add(c, ph, share);
-                }
-                left -= share;
-                if left == 0 {
-                    break;
-                }
-            }
-        }
-        v
-    }
-
-    /// Total error if every stroke took the colour `rgb` gives it.
-    fn total_with(&self, rgb: &[[u8; 3]]) -> u64 {
-        self.stacks
-            .iter()
-            .enumerate()
-            .map(|(i, stack)| {
-                u64::from(pixel_error(
-                    &composite(stack, rgb),
-                    &self.photo[i * 3..i * 3 + 3],
-                ))
-            })
-            .sum()
-    }
-
-    /// Gives the strokes new colours, recompositing every pixel.
-    fn recolor_all(&mut self, rgb: Vec<[u8; 3]>) {
-        self.rgb = rgb;
-        let mut total = 0u64;
-        for (i, stack) in self.stacks.iter().enumerate() {
-            let c = composite(stack, &self.rgb);
-            self.image.data[i * 3..i * 3 + 3].copy_from_slice(&c);
-            total += u64::from(pixel_error(&c, &self.photo[i * 3..i * 3 + 3]));
-        }
-        self.total = total;
-    }
-
-    /// Coverage-weighted mean of the photo over the pixels where stroke `pos` is on top.
-    fn visible_mean(&self, fp: &Footprint, pos: u32) -> Option<[f32; 3]> {
-        weighted_mean(
-            fp.iter()
-                .filter(|&(i, _)| self.stacks[i].last().map(|e| e.0) == Some(pos))
-                .map(|(i, a)| {
-                    let ph = &self.photo[i * 3..i * 3 + 3];
-                    (f32::from(a), [ph[0], ph[1], ph[2]].map(f32::from))
-                }),
-        )
-    }
-}
-
-/// One opaque colour laid at coverage `a` over `c`.
-#[inline]
-fn lay(c: [u8; 3], a: u8, s: [u8; 3]) -> [u8; 3] {
-    if a == 255 {
-        s
-    } else {
-        [
-            blend(c[0], s[0], a),
-            blend(c[1], s[1], a),
-            blend(c[2], s[2], a),
-        ]
-    }
-}
-
-/// The strokes of `above` laid in order over `c`.
-#[inline]
-fn lay_all(c: [u8; 3], above: &[(u32, u8)], rgb: &[[u8; 3]]) -> [u8; 3] {
-    above
-        .iter()
-        .fold(c, |c, &(p, a)| lay(c, a, rgb[p as usize]))
-}
-
-/// A pixel's colour from the strokes before `pos` (on white), and the strokes after it.
-#[inline]
-fn split<'s>(stack: &'s [(u32, u8)], rgb: &[[u8; 3]], pos: u32) -> ([u8; 3], &'s [(u32, u8)]) {
-    let mut c = [255u8; 3];
-    let mut k = 0;
-    while k < stack.len() && stack[k].0 < pos {
-        c = lay(c, stack[k].1, rgb[stack[k].0 as usize]);
-        k += 1;
-    }
-    if k < stack.len() && stack[k].0 == pos {
-        k += 1;
-    }
-    (c, &stack[k..])
-}
-
-/// The colour of a pixel from every stroke covering it, on white.
-#[inline]
-fn composite(stack: &[(u32, u8)], rgb: &[[u8; 3]]) -> [u8; 3] {
-    lay_all([255; 3], stack, rgb)
-}
-
-/// Calls `f(pixel)` for every pixel of `old` ∪ `new`, once each, in ascending order.
-fn merge(old: &Footprint, new: &Footprint, mut f: impl FnMut(usize)) {
-    let (a, b) = (&old.pixels, &new.pixels);
-    let (mut i, mut j) = (0, 0);
-    while i < a.len() || j < b.len() {
-        let next = match (a.get(i), b.get(j)) {
-            (Some(&x), Some(&y)) => x.min(y),
-            (Some(&x), None) => x,
-            (None, Some(&y)) => y,
-            (None, None) => break,
-        };
-        i += usize::from(a.get(i) == Some(&next));
-        j += usize::from(b.get(j) == Some(&next));
-        f(next as usize);
-    }
-}
-
 /// How a refinement trial changes a stroke.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Change {
@@ -330,7 +90,8 @@ fn refit_palette(
     let mut current = palette.clone();
     let mut changed = false;
     for _ in 0..PALETTE_REFITS {
-        let medians = layers.visibility(strokes, current.len()).medians();
+        let palette_index: Vec<Option<usize>> = strokes.iter().map(|s| s.palette_index).collect();
+        let medians = layers.visibility(&palette_index, current.len()).medians();
         let mut colors = current.colors.clone();
         for (i, m) in medians.into_iter().enumerate() {
             if let Some(m) = m.filter(|m| !colors.contains(m)) {
@@ -367,7 +128,7 @@ fn refit_palette(
 /// then the strokes, pass after pass. Returns what it did and the refit palette, if any.
 pub fn refine(
     ctx: &FitContext,
-    photo: &[u8],
+    (photo, paper): (&[u8], [u8; 3]),
     superpixels: &Superpixels,
     rules: &FrameRules,
     strokes: &mut [RefinedStroke],
@@ -375,7 +136,11 @@ pub fn refine(
 ) -> (RefineSummary, Option<Palette>) {
     let (w, h) = (rules.width_px, rules.height_px);
     let started = Instant::now();
-    let mut layers = Layers::new(photo, w, h, strokes);
+    let drawn: Vec<(&Footprint, [u8; 3])> = strokes.iter().map(|s| (&s.footprint, s.rgb)).collect();
+    let Some(mut layers) = Layers::new(photo, (w, h), paper, &drawn) else {
+        // Too many strokes to stack (see `layers::MAX_LAYERED_STROKES`): left as painted.
+        return (RefineSummary::default(), None);
+    };
     let mut summary = RefineSummary {
         error_before: layers.total,
         ..RefineSummary::default()
@@ -414,8 +179,13 @@ pub fn refine(
             ) else {
                 continue;
             };
-            let old = std::mem::take(&mut strokes[pos].footprint);
-            layers.apply(&old, pos as u32, &c.footprint, c.rgb);
+            if layers
+                .apply(&strokes[pos].footprint, pos as u32, &c.footprint, c.rgb)
+                .is_none()
+            {
+                // The stacks are full (2^32 entries): the painting stays as it is.
+                break 'passes;
+            }
             let s = &mut strokes[pos];
             s.points = c.points;
             s.footprint = c.footprint;
@@ -622,6 +392,12 @@ mod tests {
         (ws, s)
     }
 
+    fn layers_of<'a>(photo: &'a [u8], strokes: &[RefinedStroke]) -> Layers<'a> {
+        let drawn: Vec<(&Footprint, [u8; 3])> =
+            strokes.iter().map(|s| (&s.footprint, s.rgb)).collect();
+        Layers::new(photo, (W, H), [255; 3], &drawn).unwrap()
+    }
+
     fn painted_total(strokes: &[RefinedStroke], photo: &[u8]) -> u64 {
         let layers = strokes.iter().map(|s| (&s.footprint, s.rgb));
         total_error(&paint_in_order(W, H, layers, &[]).0.data, photo)
@@ -633,7 +409,7 @@ mod tests {
         let mut rng = Rng::new(5, 0);
         let (_, seeds) = seeds(30);
         let mut strokes = random_strokes(&seeds, &mut rng);
-        let mut layers = Layers::new(&photo, W, H, &strokes);
+        let mut layers = layers_of(&photo, &strokes);
         assert_eq!(layers.total, painted_total(&strokes, &photo));
         for _ in 0..60 {
             let pos = rng.below(strokes.len());
@@ -652,7 +428,9 @@ mod tests {
             }
             let k = rng.below(colors.len());
             let old = std::mem::take(&mut strokes[pos].footprint);
-            let got = layers.apply(&old, pos as u32, &other.footprint, colors[k]);
+            let got = layers
+                .apply(&old, pos as u32, &other.footprint, colors[k])
+                .unwrap();
             assert_eq!(got, removal + adds[k]);
             strokes[pos].footprint = other.footprint;
             strokes[pos].rgb = colors[k];
@@ -696,7 +474,14 @@ mod tests {
         for passes in 0..3 {
             let mut strokes = start.clone();
             let budget = budget(passes);
-            let (summary, refit) = refine(&ctx, &photo, &superpixels, &rules, &mut strokes, budget);
+            let (summary, refit) = refine(
+                &ctx,
+                (&photo, [255; 3]),
+                &superpixels,
+                &rules,
+                &mut strokes,
+                budget,
+            );
             let after = painted_total(&strokes, &photo);
             assert_eq!(summary.error_before, before);
             assert_eq!(summary.error_after, after, "the summary is the painting's");
@@ -728,7 +513,7 @@ mod tests {
         }
         // On the refined painting, a change is offered only where it lowers the error, and by
         // exactly what it claims.
-        let layers = Layers::new(&photo, W, H, &best);
+        let layers = layers_of(&photo, &best);
         let mut offered = 0;
         for pos in 0..best.len() {
             let Some((_, _, c)) =

@@ -7,6 +7,8 @@
 //! canvas border, or — once past the minimum length — where the reference differs from the
 //! stroke colour more than from the current canvas.
 
+use std::collections::HashMap;
+
 use crate::color::rgb_u8;
 use crate::palette::Palette;
 use crate::plan::Stroke;
@@ -59,7 +61,7 @@ pub fn stroke_color(
     x: usize,
     y: usize,
     palette: Option<&Palette>,
-    free_palette: &mut Vec<[u8; 3]>,
+    free_palette: &mut FreePalette,
 ) -> StrokeColor {
     let sampled = rgb_u8(reference.at(x, y));
     match palette {
@@ -71,21 +73,34 @@ pub fn stroke_color(
             }
         }
         None => StrokeColor {
-            index: free_index(free_palette, sampled),
+            index: free_palette.index(sampled),
             rgb: sampled,
         },
     }
 }
 
-/// Index of a free colour in `free_palette`, which collects colours in order of first use.
-pub fn free_index(free_palette: &mut Vec<[u8; 3]>, rgb: [u8; 3]) -> usize {
-    free_palette
-        .iter()
-        .position(|c| *c == rgb)
-        .unwrap_or_else(|| {
-            free_palette.push(rgb);
-            free_palette.len() - 1
+/// The colours of a plan without a palette, in order of first use, with the index of each
+/// (a plan of tens of thousands of strokes has thousands of them: looking one up is a hash,
+/// not a search).
+#[derive(Debug, Clone, Default)]
+pub struct FreePalette {
+    colors: Vec<[u8; 3]>,
+    index: HashMap<[u8; 3], usize>,
+}
+
+impl FreePalette {
+    /// The index of `rgb`, added at the end when it is new.
+    pub fn index(&mut self, rgb: [u8; 3]) -> usize {
+        *self.index.entry(rgb).or_insert_with(|| {
+            self.colors.push(rgb);
+            self.colors.len() - 1
         })
+    }
+
+    /// The colours in order of first use.
+    pub fn into_colors(self) -> Vec<[u8; 3]> {
+        self.colors
+    }
 }
 
 fn d2(a: [f32; 3], b: [f32; 3]) -> f32 {
