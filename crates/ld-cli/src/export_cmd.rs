@@ -47,7 +47,8 @@ pub struct ExportArgs {
     /// G-code profile: grbl-servo, grbl-z, marlin, or the path of a profile file.
     #[arg(long, default_value = "grbl-servo")]
     pub profile: String,
-    /// Paper size, e.g. 160x200mm, 21x29.7cm, 8.5x11in (default: 160 mm wide, canvas aspect).
+    /// Paper size, e.g. 160x200mm, 21x29.7cm, 8.5x11in (default: the paper a plan drawn with
+    /// --pens was planned for; else 160 mm wide, the canvas' aspect).
     #[arg(long)]
     pub size: Option<String>,
     /// Blank margin on every side of the paper, mm.
@@ -57,10 +58,10 @@ pub struct ExportArgs {
     #[arg(long, value_enum, default_value_t = PenOrder::ByColor)]
     pub pen_order: PenOrder,
     /// Pen-down speed assumed by the SVG's time estimate (mm/s).
-    #[arg(long, default_value_t = 40.0)]
+    #[arg(long, default_value_t = Motion::default().draw_mm_s)]
     pub draw_speed_mm_s: f64,
     /// Pen-up speed assumed by the SVG's time estimate (mm/s).
-    #[arg(long, default_value_t = 120.0)]
+    #[arg(long, default_value_t = Motion::default().travel_mm_s)]
     pub travel_speed_mm_s: f64,
     #[command(flatten)]
     pub limits: crate::limit_args::LimitArgs,
@@ -86,12 +87,7 @@ pub fn run_export(args: &ExportArgs) -> anyhow::Result<()> {
     }
     let plan = read_plan_within(&args.plan, &args.limits.limits())?;
     let paper = args.size.as_deref().map(parse_size).transpose()?;
-    let fit = PaperFit::new(
-        plan.meta.canvas.width_px,
-        plan.meta.canvas.height_px,
-        paper,
-        args.margin_mm,
-    )?;
+    let fit = PaperFit::of_plan(&plan, paper, args.margin_mm)?;
     let profile = args
         .gcode
         .as_ref()
@@ -112,8 +108,7 @@ pub fn run_export(args: &ExportArgs) -> anyhow::Result<()> {
         let motion = Motion {
             draw_mm_s: args.draw_speed_mm_s,
             travel_mm_s: args.travel_speed_mm_s,
-            pen_cycle_s: 0.3,
-            pen_change_s: 30.0,
+            ..Motion::default()
         };
         let est = estimate(&plan, &fit, &svg_summary.order, &motion);
         summary["svg"] = json!({"path": path.display().to_string(), "layers": svg_summary.layers, "paths": svg_summary.paths,

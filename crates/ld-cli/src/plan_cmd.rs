@@ -1,7 +1,9 @@
 //! `ld-cli plan` (one scene or photo, or a folder of them as jobs of [`crate::batch`]) and
 //! `ld-cli inspect`.
 
+use std::fmt;
 use std::path::{Path, PathBuf};
+use std::str::FromStr;
 use std::time::Instant;
 
 use anyhow::Context;
@@ -11,11 +13,13 @@ use serde_json::json;
 
 use ld_core::artifacts::{write_order_gif, write_png, write_snapshots};
 use ld_core::atomic::write_bytes;
+use ld_core::coverage::{AutoCount, Coverage, WARN_BARE_SHARE, plan_scene_auto};
 use ld_core::metrics::{mae, ssim};
 use ld_core::overdraw::OverdrawMap;
+use ld_core::pen_file::PenFile;
 use ld_core::pens::set_pen_widths;
 use ld_core::plan_io::{write_plan_json, write_plan_mcap};
-use ld_core::plotter::PaperFit;
+use ld_core::plotter::{Motion, PaperFit, estimate, parse_size};
 use ld_core::strokes::StrokeMethod;
 use ld_core::svg::{SvgLayers, plan_to_svg};
 use ld_core::{
@@ -65,16 +69,61 @@ pub struct PlanArgs {
     pub no_gif: bool,
 }
 
+/// A stroke count: a number, or `auto` (the count that covers the picture at the pens'
+/// width, `ld_core::coverage::plan_scene_auto`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StrokeCount {
+    Auto,
+    Exactly(usize),
+}
+
+impl fmt::Display for StrokeCount {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            StrokeCount::Auto => f.write_str("auto"),
+            StrokeCount::Exactly(n) => write!(f, "{n}"),
+        }
+    }
+}
+
+impl FromStr for StrokeCount {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        if s.trim().eq_ignore_ascii_case("auto") {
+            return Ok(StrokeCount::Auto);
+        }
+        s.trim()
+            .parse()
+            .map(StrokeCount::Exactly)
+            .map_err(|_| format!("'{s}' is neither a number of strokes nor auto"))
+    }
+}
+
 /// The planner's parameters as flags, each field named as its `PlanParams` field: they
 /// become a `PlanParams` through serde, those not given keeping `PlanParams::default()`.
 #[derive(Debug, Clone, Args, Serialize)]
 pub struct ParamArgs {
-    /// Number of strokes N.
-    #[arg(short = 'n', long = "strokes", default_value_t = PlanParams::default().n)]
-    pub n: usize,
-    /// Palette size k (1–256); without it strokes keep their sampled colour.
+    /// Number of strokes N, or `auto`: the count whose strokes leave at most 5 % of the
+    /// picture bare at the pens' width (several plans are made to find it).
+    #[arg(short = 'n', long = "strokes", default_value_t = StrokeCount::Exactly(PlanParams::default().n))]
+    #[serde(skip)]
+    pub n: StrokeCount,
+    /// Palette size k (1–256); without it strokes keep their sampled colour. With --pens:
+    /// at most k of the pens (all of them without -k).
     #[arg(short = 'k', long = "colors")]
     pub k: Option<usize>,
+    /// The pens you own: a pen file (pens.toml: [[pen]] with name, color, width_mm) or one
+    /// of vpype's pen configurations as FILE.toml:NAME (e.g. ~/.vpype.toml:mypens). The
+    /// palette is at most k of them chosen for the photo; each stroke has its pen's colour
+    /// and width at the plan's scale (see --paper); the painting is on the file's paper.
+    #[arg(long, value_name = "FILE[:NAME]", conflicts_with_all = ["width_px", "widths"])]
+    #[serde(skip)]
+    pub pens: Option<String>,
+    /// The paper the picture is fitted inside for --pens, e.g. 160x200mm, 21x29.7cm
+    /// (default: the cell's canvas, 160x200mm): the pens' widths in mm become px at its scale.
+    #[arg(long, value_name = "WxH", requires = "pens")]
+    #[serde(skip)]
+    pub paper: Option<String>,
     /// Drawing order: layered (the paper's), interleaved, random, scanline, coarse-to-fine.
     #[arg(long, default_value_t = PlanParams::default().order)]
     pub order: Order,
@@ -150,6 +199,19 @@ impl ParamArgs {
         }
         let mut params: PlanParams =
             serde_json::from_value(given).context("planner flags as PlanParams")?;
+        if let StrokeCount::Exactly(n) = self.n {
+            params.n = n;
+        }
+        if let Some(spec) = &self.pens {
+            params.pens = Some(PenFile::load(&expand_home(spec))?);
+        }
+        if let Some(paper) = &self.paper {
+            let (w, h) = parse_size(paper).map_err(|e| match e {
+                CoreError::InvalidParameter { reason, .. } => BadInput(format!("--paper {reason}")),
+                other => BadInput(format!("--paper: {other}")),
+            })?;
+            params.paper_mm = Some([w, h]);
+        }
         if let Some(list) = &self.widths {
             let widths = parse_widths_px(list)?;
             set_pen_widths(&mut params, &widths).map_err(|e| match e {
@@ -160,6 +222,15 @@ impl ParamArgs {
             })?;
         }
         Ok(params)
+    }
+}
+
+/// `~/…` with the home folder in place of `~` (for `--pens ~/.vpype.toml:NAME` where the
+/// shell left the `~`).
+fn expand_home(spec: &str) -> String {
+    match (spec.strip_prefix("~/"), std::env::var_os("HOME")) {
+        (Some(rest), Some(home)) => Path::new(&home).join(rest).display().to_string(),
+        _ => spec.to_string(),
     }
 }
 
@@ -216,20 +287,34 @@ pub fn plan_into(
         *path = json!(out.join("scene.npz").display().to_string());
     }
     let params = args.params.params()?;
-    params.validate_for(scene.pixel_count())?;
+    match args.params.n {
+        // -n auto chooses a count the scene has pixels for.
+        StrokeCount::Auto => params.validate()?,
+        StrokeCount::Exactly(_) => params.validate_for(scene.pixel_count())?,
+    }
     let t_read = t0.elapsed();
 
     let seeds_bar = bar(interactive, 1, "seeds");
     let strokes_bar = bar(interactive, params.n as u64, "strokes");
     let t1 = Instant::now();
-    let painting = plan_scene(&scene, &params, &mut |stage, done, total| match stage {
+    let mut progress = |stage, done, total| match stage {
         Stage::Seeds => {
             seeds_bar.set_length(total as u64);
             seeds_bar.set_position(done as u64);
         }
-        Stage::Strokes => strokes_bar.set_position(done as u64),
+        Stage::Strokes => {
+            strokes_bar.set_length(total as u64);
+            strokes_bar.set_position(done as u64);
+        }
         Stage::Render => strokes_bar.set_message("rendering"),
-    })?;
+    };
+    let (painting, auto) = match args.params.n {
+        StrokeCount::Exactly(_) => (plan_scene(&scene, &params, &mut progress)?, None),
+        StrokeCount::Auto => {
+            let (painting, _, auto) = plan_scene_auto(&scene, &params, &mut progress)?;
+            (painting, Some(auto))
+        }
+    };
     seeds_bar.finish_and_clear();
     strokes_bar.finish_and_clear();
     let t_plan = t1.elapsed();
@@ -239,15 +324,16 @@ pub fn plan_into(
     let (w, h) = (scene.width_px, scene.height_px);
     // The outputs are independent: order.gif and plan.svg on a second thread, the rest and
     // the quality figures on this one.
+    let fit = PaperFit::of_plan(plan, None, 0.0)?;
     let (on_second, on_this) = std::thread::scope(|scope| {
-        let second = scope.spawn(|| -> anyhow::Result<()> {
+        let second = scope.spawn(|| -> anyhow::Result<_> {
             if !args.no_gif {
                 write_order_gif(plan, &staging.path("order.gif"))?;
             }
-            let fit = PaperFit::new(w, h, None, 0.0)?;
-            let (svg, _) = plan_to_svg(plan, &fit, SvgLayers::ByColor);
+            let (svg, layout) = plan_to_svg(plan, &fit, SvgLayers::ByColor);
             write_bytes(&staging.path("plan.svg"), svg.as_bytes())?;
-            Ok(())
+            // The drawing time as `ld-cli export --svg` estimates it, in the SVG's order.
+            Ok(estimate(plan, &fit, &layout.order, &Motion::default()))
         });
         let this = (|| -> anyhow::Result<_> {
             write_png(&painting.image, &staging.path("painting.png"))?;
@@ -263,9 +349,12 @@ pub fn plan_into(
         })();
         (second.join(), this)
     });
-    on_second.map_err(|_| anyhow::anyhow!("writing order.gif and plan.svg failed (a panic)"))??;
+    let drawing = on_second
+        .map_err(|_| anyhow::anyhow!("writing order.gif and plan.svg failed (a panic)"))??;
     let (shots, overdraw, quality_mae, quality_ssim) = on_this?;
+    let coverage = Coverage::of(plan, &scene.image, &overdraw);
     let t_write = t2.elapsed();
+    let warnings = coverage_warning(plan.meta.n, &coverage);
 
     let white_px = painting
         .image
@@ -302,6 +391,13 @@ pub fn plan_into(
         "overdraw": overdraw.summary(),
         "overdraw_png": path_of("overdraw.png"),
         "overdraw_cap": plan.meta.overdraw_cap,
+        "coverage": coverage,
+        "auto_n": auto,
+        "warnings": warnings,
+        "paper_mm": [fit.paper_width_mm, fit.paper_height_mm],
+        "pens": plan.meta.pens,
+        "estimate": drawing,
+        "assumed_motion": Motion::default(),
         "seed": params.seed,
         "predictions": plan.meta.predictions.len(),
         "frames": plan.strokes.last().map_or(0, |s| s.frame + 1),
@@ -320,6 +416,47 @@ pub fn plan_into(
         painting,
         summary,
     })
+}
+
+/// The warning of a plan whose `n` strokes leave more than [`WARN_BARE_SHARE`] of the picture
+/// bare (none otherwise), for the summary's `warnings`.
+fn coverage_warning(n: usize, coverage: &Coverage) -> Vec<String> {
+    if coverage.bare_share > WARN_BARE_SHARE {
+        vec![format!(
+            "{n} strokes leave {:.1} % of the picture bare at this pen width (-n auto covers it)",
+            100.0 * coverage.bare_share
+        )]
+    } else {
+        Vec::new()
+    }
+}
+
+/// Prints on stderr what `-n auto` chose (the count, what it leaves bare, the counts tried,
+/// the drawing time) and the summary's warnings: after the plan is written, so that an error
+/// stays the one line on stderr.
+pub fn print_warnings(summary: &serde_json::Value) {
+    let auto: Option<AutoCount> = serde_json::from_value(summary["auto_n"].clone()).ok();
+    if let Some(auto) = auto {
+        let tries: Vec<String> = auto
+            .tries
+            .iter()
+            .map(|t| format!("{} strokes {:.1} %", t.n, 100.0 * t.bare_share))
+            .collect();
+        eprintln!(
+            "-n auto: {} strokes leave {:.1} % of the picture bare{} (tried {}); about {:.0} min to draw",
+            auto.n,
+            100.0
+                * summary["coverage"]["bare_share"]
+                    .as_f64()
+                    .unwrap_or(f64::NAN),
+            if auto.met { "" } else { ", more than 5 %" },
+            tries.join(", "),
+            summary["estimate"]["seconds"].as_f64().unwrap_or(f64::NAN) / 60.0
+        );
+    }
+    for w in summary["warnings"].as_array().into_iter().flatten() {
+        eprintln!("warning: {}", w.as_str().unwrap_or(""));
+    }
 }
 
 /// The scene to plan: `--scene`, an `.npz` input, or a photo run through the perception
@@ -368,6 +505,7 @@ pub fn run_plan(cmd: &PlanCmd, interactive: bool) -> anyhow::Result<()> {
     let planned = plan_into(&cmd.plan, &staging, &cmd.out, interactive)?;
     staging.commit()?;
     let s = &planned.summary;
+    print_warnings(s);
     if cmd.json {
         print_json(s);
     } else {
@@ -379,6 +517,13 @@ pub fn run_plan(cmd: &PlanCmd, interactive: bool) -> anyhow::Result<()> {
             s["timings_ms"]["plan"].as_f64().unwrap_or(0.0),
             s["mae"].as_f64().unwrap_or(f64::NAN),
             s["ssim"].as_f64().unwrap_or(f64::NAN)
+        );
+        eprintln!(
+            "coverage: {:.1} % of the picture bare; about {:.0} min to draw on {} x {} mm",
+            100.0 * s["coverage"]["bare_share"].as_f64().unwrap_or(f64::NAN),
+            s["estimate"]["seconds"].as_f64().unwrap_or(f64::NAN) / 60.0,
+            s["paper_mm"][0],
+            s["paper_mm"][1]
         );
         eprintln!("painting: {}", s["painting"].as_str().unwrap_or(""));
         eprintln!("plan:     {}", s["plan_mcap"].as_str().unwrap_or(""));

@@ -233,13 +233,14 @@ pub fn order_gif_bytes(plan: &Plan) -> Result<Vec<u8>> {
     let gh16 = u16::try_from(gh).map_err(|_| too_big())?;
     let n = plan.strokes.len();
     let every = n.div_ceil(GIF_FRAMES).max(1);
-    let mut canvas = Canvas::new(w, h)?;
+    let paper = plan.paper_rgb();
+    let mut canvas = Canvas::on_paper(w, h, paper)?;
     // Each frame's pixels, the rectangle that changed since the one before (in frame
     // pixels) and how long it shows, in 1/100 s.
     let mut frames: Vec<Vec<u8>> = Vec::with_capacity(GIF_FRAMES + 2);
     let mut changed: Vec<Rect> = Vec::with_capacity(GIF_FRAMES + 2);
     let mut delays: Vec<u16> = Vec::with_capacity(GIF_FRAMES + 2);
-    frames.push(vec![255; gw * gh * 3]);
+    frames.push(paper.repeat(gw * gh));
     changed.push(Rect {
         x0: 0,
         y0: 0,

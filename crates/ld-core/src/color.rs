@@ -1,4 +1,5 @@
-//! Colour spaces: sRGB (8-bit) and CIELAB (D65), and the distances the planner uses.
+//! Colour spaces: sRGB (8-bit) and CIELAB (D65), the distances the planner uses, and colours
+//! as pen files write them (`#rrggbb`, `#rgb`, `rgb(r, g, b)` or a CSS name).
 
 /// A colour in CIELAB (L in [0, 100]).
 pub type Lab = [f32; 3];
@@ -72,9 +73,72 @@ pub fn rgb_u8(c: [f32; 3]) -> [u8; 3] {
     c.map(|v| v.round().clamp(0.0, 255.0) as u8)
 }
 
+/// A colour as pen files and vpype's pen configurations write it — `#rrggbb`, `#rgb`,
+/// `rgb(r, g, b)` (0–255 each) or a CSS colour name (`black`, `salmon`; CSS `green` is
+/// #008000), any case, surrounding spaces ignored — or `None`.
+pub fn parse_color(text: &str) -> Option<[u8; 3]> {
+    let t = text.trim().to_ascii_lowercase();
+    if let Some(hex) = t.strip_prefix('#') {
+        let digits: Vec<u8> = hex
+            .chars()
+            .map(|c| c.to_digit(16).map(|d| d as u8))
+            .collect::<Option<_>>()?;
+        return match digits[..] {
+            [r, g, b] => Some([r * 17, g * 17, b * 17]),
+            [r1, r0, g1, g0, b1, b0] => Some([r1 * 16 + r0, g1 * 16 + g0, b1 * 16 + b0]),
+            _ => None,
+        };
+    }
+    if let Some(inner) = t.strip_prefix("rgb(").and_then(|r| r.strip_suffix(')')) {
+        let v: Vec<u8> = inner
+            .split(',')
+            .map(|c| c.trim().parse::<u8>().ok())
+            .collect::<Option<_>>()?;
+        return match v[..] {
+            [r, g, b] => Some([r, g, b]),
+            _ => None,
+        };
+    }
+    crate::css_colors::css_color(&t)
+}
+
+/// `#rrggbb`.
+pub fn hex(rgb: [u8; 3]) -> String {
+    format!("#{:02x}{:02x}{:02x}", rgb[0], rgb[1], rgb[2])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn colours_parse_as_css_writes_them() {
+        assert_eq!(parse_color("#E03020"), Some([224, 48, 32]));
+        assert_eq!(parse_color(" #e00 "), Some([238, 0, 0]));
+        assert_eq!(parse_color("rgb(10, 20,30)"), Some([10, 20, 30]));
+        assert_eq!(parse_color("green"), Some([0, 128, 0]));
+        assert_eq!(parse_color("Salmon"), Some([250, 128, 114]));
+        assert_eq!(parse_color("grey"), parse_color("gray"));
+        assert_eq!(parse_color("rebeccapurple"), Some([102, 51, 153]));
+        for bad in [
+            "",
+            "#",
+            "#12345",
+            "#ggg",
+            "rgb(1,2)",
+            "rgb(1,2,300)",
+            "blurple",
+            "#1234567",
+        ] {
+            assert_eq!(parse_color(bad), None, "{bad:?}");
+        }
+        assert_eq!(hex([224, 48, 32]), "#e03020");
+        assert!(
+            crate::css_colors::CSS_COLORS
+                .windows(2)
+                .all(|w| w[0].0 < w[1].0)
+        );
+    }
 
     #[test]
     fn lab_of_white_black_and_red() {

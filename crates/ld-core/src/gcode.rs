@@ -54,7 +54,8 @@ pub struct Profile {
     pub travel_feed_mm_min: f64,
     pub y_axis: YAxis,
     /// Lines at each pen change: `{n}` pen number (its colour's in a plan of one width, else
-    /// its place in the plan's pen list), `{hex}` colour, `{rgb}` r,g,b.
+    /// its place in the plan's pen list), `{name}` the pen's name (a plan drawn with the
+    /// user's pens; its colour's `#rrggbb` otherwise), `{hex}` colour, `{rgb}` r,g,b.
     pub pen_change: Vec<String>,
     /// Time a pen change takes, for the estimate.
     #[serde(default)]
@@ -209,12 +210,27 @@ pub fn plan_to_gcode(
     let mut pen: Option<usize> = None;
     let mut changes = 0;
     let pens = plan.pen_indices();
+    let listed = plan.pens();
     let several_widths = !plan.meta.pens.is_empty();
     for (n, &i) in order.iter().enumerate() {
         let s = &plan.strokes[i];
         if pen != Some(pens[i]) {
             let rgb = plan.meta.palette.get(s.color).copied().unwrap_or([0, 0, 0]);
-            if several_widths {
+            let own = listed
+                .get(pens[i])
+                .and_then(|p| p.name.clone().zip(p.width_mm));
+            let name = own
+                .as_ref()
+                .map_or_else(|| hex(rgb), |(name, _)| name.clone());
+            if let Some((name, width_mm)) = &own {
+                let _ = writeln!(
+                    g,
+                    "; pen {} {name} {} {} mm",
+                    pens[i] + 1,
+                    hex(rgb),
+                    num(*width_mm)
+                );
+            } else if several_widths {
                 let w = f64::from(s.width_px) * fit.mm_per_px;
                 let _ = writeln!(g, "; pen {} {} {} mm", pens[i] + 1, hex(rgb), num(w));
             } else {
@@ -225,6 +241,7 @@ pub fn plan_to_gcode(
                 for l in &profile.pen_change {
                     let l = l
                         .replace("{n}", &(pens[i] + 1).to_string())
+                        .replace("{name}", &name)
                         .replace("{hex}", &hex(rgb))
                         .replace("{rgb}", &format!("{},{},{}", rgb[0], rgb[1], rgb[2]));
                     line(&mut g, &l);

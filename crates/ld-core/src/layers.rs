@@ -10,11 +10,8 @@
 use crate::footprint::{Footprint, blend, weighted_mean};
 use crate::painting_error::pixel_error;
 use crate::palette::Visibility;
+use crate::params::MAX_PLAN_STROKES;
 use crate::render::RgbImage;
-
-/// Most strokes a painting's stacks can tell apart (a stroke's position takes 24 bits of an
-/// entry); [`crate::plan::PlanParams::validate`] keeps N below it.
-pub const MAX_LAYERED_STROKES: usize = 1 << 24;
 
 /// One stroke over one pixel: its position in the drawing order (high 24 bits) and its
 /// coverage there (low 8 bits). Entries sort by position.
@@ -58,6 +55,9 @@ impl Stacks {
     /// The stacks of `strokes` drawn in order on `pixels` pixels; `None` when the arena would
     /// pass 2^32 entries.
     fn new(pixels: usize, strokes: &[&Footprint]) -> Option<Self> {
+        if strokes.len() > MAX_PLAN_STROKES + 1 {
+            return None;
+        }
         let mut heads = vec![Head::default(); pixels];
         for fp in strokes {
             for &i in &fp.pixels {
@@ -77,7 +77,7 @@ impl Stacks {
         for (pos, fp) in strokes.iter().enumerate() {
             let pos = u32::try_from(pos)
                 .ok()
-                .filter(|&p| (p as usize) < MAX_LAYERED_STROKES)?;
+                .filter(|&p| p as usize <= MAX_PLAN_STROKES)?;
             for (i, a) in fp.iter() {
                 let h = &mut heads[i];
                 arena[(h.start + h.len) as usize] = entry(pos, a);
@@ -147,7 +147,8 @@ pub(crate) struct Layers<'a> {
 
 impl<'a> Layers<'a> {
     /// The painting of strokes (footprint and colour each, in drawing order) over `photo` on
-    /// `paper`; `None` when the strokes are too many to stack (see [`MAX_LAYERED_STROKES`]).
+    /// `paper`; `None` when the strokes are too many to stack (more than [`MAX_PLAN_STROKES`], or 2^32
+    /// stroke pixels).
     pub(crate) fn new(
         photo: &'a [u8],
         (width_px, height_px): (usize, usize),

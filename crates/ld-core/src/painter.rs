@@ -95,7 +95,8 @@ impl Painter<'_> {
                 stroke,
             } => {
                 let (x, y) = (seed.0 as usize, seed.1 as usize);
-                let color = stroke_color(reference, x, y, *palette, free_palette);
+                let color =
+                    stroke_color(reference, (x, y), stroke.width_px, *palette, free_palette);
                 let points =
                     grow_stroke(reference, canvas, (x as f32, y as f32), color.rgb, *stroke);
                 canvas.draw_points(&points, stroke.width_px, color.rgb);
@@ -198,11 +199,13 @@ impl Fitter<'_> {
             let (x, y) = (i % w, i / w);
             let points = vec![[x as f32, y as f32]];
             let footprint = Footprint::of(&points, self.ctx.stroke.width_px, w, h);
+            let width_px = self.ctx.stroke.width_px;
             let colors: Vec<PenColor> = match self.ctx.palette {
                 Some(p) => p
                     .colors
                     .iter()
                     .enumerate()
+                    .filter(|(k, _)| p.allows(*k, width_px))
                     .map(|(k, &c)| (Some(k), c))
                     .collect(),
                 None => vec![(None, rgb_u8(self.ctx.reference.at(x, y)))],
@@ -239,12 +242,21 @@ impl Fitter<'_> {
         let seed = (at.seed.x, at.seed.y);
         let rules = self.rules;
         let palette = self.ctx.palette;
+        let width_px = self.ctx.stroke.width_px;
+        let a_pen = |c: [u8; 3]| {
+            palette.is_none_or(|p| {
+                p.colors
+                    .iter()
+                    .enumerate()
+                    .any(|(k, &q)| q == c && p.allows(k, width_px))
+            })
+        };
         let (from, rgb) = still_dot(
             self.superpixels.pixels(at.rank, at.index),
             &self.canvas.image,
             |i| rules.keeps_place(i, at.depth_bin, seed),
-            self.ctx.stroke.width_px,
-            |c| palette.is_none_or(|p| p.colors.contains(&c)),
+            width_px,
+            a_pen,
         )?;
         let points = vec![[from.0 as f32, from.1 as f32]];
         let footprint = Footprint::of(
@@ -255,7 +267,8 @@ impl Fitter<'_> {
         );
         let mut delta = Vec::new();
         self.canvas.deltas(&footprint, &[rgb], &mut delta);
-        let palette_index = palette.and_then(|p| p.colors.iter().position(|&c| c == rgb));
+        let palette_index = palette
+            .and_then(|p| (0..p.len()).find(|&k| p.colors[k] == rgb && p.allows(k, width_px)));
         (delta == [0]).then_some((
             Candidate {
                 points,
@@ -287,7 +300,14 @@ impl Fitter<'_> {
             // No shape covers a pixel (not for a seed on the canvas, which a dot covers): the
             // plain colour, as a dot.
             let (x, y) = (seed.0 as usize, seed.1 as usize);
-            let color = stroke_color(self.ctx.reference, x, y, self.ctx.palette, free_palette);
+            let width_px = self.ctx.stroke.width_px;
+            let color = stroke_color(
+                self.ctx.reference,
+                (x, y),
+                width_px,
+                self.ctx.palette,
+                free_palette,
+            );
             return Placed {
                 points: vec![[seed.0 as f32, seed.1 as f32]],
                 color,
@@ -314,16 +334,16 @@ fn better<T>(a: Option<(Candidate, T)>, b: Option<(Candidate, T)>) -> Option<(Ca
     }
 }
 
-/// A plain painter on a white canvas.
+/// A plain painter on a canvas of the paper's colour.
 pub fn plain<'a>(
-    width_px: usize,
-    height_px: usize,
+    (width_px, height_px): (usize, usize),
+    paper: [u8; 3],
     reference: &'a Reference,
     palette: Option<&'a Palette>,
     stroke: StrokeParams,
 ) -> Result<Painter<'a>> {
     Ok(Painter::Plain {
-        canvas: Canvas::new(width_px, height_px)?,
+        canvas: Canvas::on_paper(width_px, height_px, paper)?,
         reference,
         palette,
         stroke,

@@ -36,7 +36,16 @@ pub struct ErrorCanvas<'a> {
 impl<'a> ErrorCanvas<'a> {
     /// A white canvas over `photo` (RGB bytes, `width × height`).
     pub fn white(photo: &'a [u8], width_px: usize, height_px: usize) -> Self {
-        let image = RgbImage::white(width_px, height_px);
+        Self::on_paper(photo, (width_px, height_px), [255; 3])
+    }
+
+    /// A canvas of the paper's colour over `photo`.
+    pub fn on_paper(
+        photo: &'a [u8],
+        (width_px, height_px): (usize, usize),
+        paper: [u8; 3],
+    ) -> Self {
+        let image = RgbImage::filled(width_px, height_px, paper);
         let total = total_error(&image.data, photo);
         Self {
             image,

@@ -1,5 +1,10 @@
 //! Step 1 of the method: the palette. k-means (k-means++ initialisation, seeded) over the
 //! image's colours in RGB (the paper's choice) or CIELAB; every stroke colour snaps to it.
+//!
+//! A palette of the user's pens ([`Palette::of_pens`], chosen by [`crate::pen_choice`]) also
+//! knows at which widths each colour is a pen: a stroke of a width takes only the colours
+//! that are pens at that width, and refitting it to where its colours show swaps a pen for
+//! another pen of the drawer ([`Visibility::best_pens`]), never for a colour nobody owns.
 
 use crate::color::{Lab, dist2, image_to_lab, rgb_dist2, rgb_f32, rgb_to_lab, rgb_u8};
 use crate::error::{CoreError, Result};
@@ -18,17 +23,82 @@ pub struct Palette {
     pub colors: Vec<[u8; 3]>,
     pub space: ColorSpace,
     coords: Vec<[f32; 3]>,
+    /// For a palette of the user's pens: where its colours are pens.
+    pens: Option<Box<PenWidths>>,
+}
+
+/// One pen of the user's drawer at the plan's scale.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DrawerPen {
+    pub rgb: [u8; 3],
+    pub width_px: f32,
+}
+
+/// Where the colours of a palette of pens are pens.
+#[derive(Debug, Clone, PartialEq)]
+struct PenWidths {
+    /// Per palette colour, the widths (px) at which it is one of the plan's pens.
+    widths: Vec<Vec<f32>>,
+    /// Every pen of the drawer, which refitting may swap a colour for.
+    drawer: Vec<DrawerPen>,
 }
 
 impl Palette {
-    /// Builds a palette from explicit colours (e.g. the pens a user owns).
+    /// Builds a palette from explicit colours.
     pub fn from_colors(colors: Vec<[u8; 3]>, space: ColorSpace) -> Self {
         let coords = colors.iter().map(|&c| to_space(c, space)).collect();
         Self {
             colors,
             space,
             coords,
+            pens: None,
         }
+    }
+
+    /// The palette of the pens `chosen` out of `drawer` (the user's pens at the plan's
+    /// scale): one colour per pen colour, light to dark, each a pen at the widths of the
+    /// chosen pens of that colour.
+    pub fn of_pens(chosen: &[DrawerPen], drawer: Vec<DrawerPen>, space: ColorSpace) -> Self {
+        let mut colors: Vec<[u8; 3]> = chosen.iter().map(|p| p.rgb).collect();
+        light_to_dark(&mut colors);
+        let widths = colors
+            .iter()
+            .map(|c| {
+                chosen
+                    .iter()
+                    .filter(|p| p.rgb == *c)
+                    .map(|p| p.width_px)
+                    .collect()
+            })
+            .collect();
+        Self {
+            pens: Some(Box::new(PenWidths { widths, drawer })),
+            ..Self::from_colors(colors, space)
+        }
+    }
+
+    /// `true` for a palette of the user's pens.
+    pub fn is_pens(&self) -> bool {
+        self.pens.is_some()
+    }
+
+    /// `true` when colour `i` may be drawn at `width_px`: always, unless the palette is of
+    /// pens and colour `i` is no pen of that width.
+    pub fn allows(&self, i: usize, width_px: f32) -> bool {
+        self.pens
+            .as_ref()
+            .is_none_or(|p| p.widths.get(i).is_some_and(|w| w.contains(&width_px)))
+    }
+
+    /// The pens (colour and width) the palette's colours are.
+    pub fn pens(&self) -> Vec<DrawerPen> {
+        self.pens.as_ref().map_or_else(Vec::new, |p| {
+            self.colors
+                .iter()
+                .zip(&p.widths)
+                .flat_map(|(&rgb, ws)| ws.iter().map(move |&width_px| DrawerPen { rgb, width_px }))
+                .collect()
+        })
     }
 
     /// k-means over the pixels of an RGB image (3 bytes a pixel).
@@ -167,7 +237,7 @@ impl Palette {
     }
 
     /// The palette with its colours replaced by `colors` (same length), sorted light to dark
-    /// again, and where each old index went.
+    /// again, and where each old index went (a colour that is a pen keeps its widths).
     pub fn recolored(&self, colors: &[[u8; 3]]) -> (Self, Vec<usize>) {
         let mut order: Vec<usize> = (0..colors.len()).collect();
         order.sort_by(|&a, &b| light_first(colors[a], colors[b]).then(a.cmp(&b)));
@@ -176,7 +246,22 @@ impl Palette {
             moved[old] = new;
         }
         let sorted = order.iter().map(|&i| colors[i]).collect();
-        (Self::from_colors(sorted, self.space), moved)
+        let pens = self.pens.as_ref().map(|p| {
+            Box::new(PenWidths {
+                widths: order
+                    .iter()
+                    .map(|&i| p.widths.get(i).cloned().unwrap_or_default())
+                    .collect(),
+                drawer: p.drawer.clone(),
+            })
+        });
+        (
+            Self {
+                pens,
+                ..Self::from_colors(sorted, self.space)
+            },
+            moved,
+        )
     }
 
     /// Number of colours.
@@ -189,19 +274,24 @@ impl Palette {
         self.colors.is_empty()
     }
 
-    /// Index of the palette colour nearest to `c` in the palette's space.
-    pub fn snap(&self, c: [u8; 3]) -> usize {
-        nearest(&self.coords, to_space(c, self.space))
+    /// Index of the palette colour nearest to `c` in the palette's space among those a stroke
+    /// of `width_px` may take ([`Palette::allows`]).
+    pub fn snap(&self, c: [u8; 3], width_px: f32) -> usize {
+        if self.pens.is_none() {
+            return nearest(&self.coords, to_space(c, self.space));
+        }
+        self.nearest(c, 1, width_px).first().copied().unwrap_or(0)
     }
 
-    /// Indices of the `m` palette colours nearest to `c` in the palette's space, nearest first
-    /// (ties by index).
-    pub fn nearest(&self, c: [u8; 3], m: usize) -> Vec<usize> {
+    /// Indices of the `m` palette colours nearest to `c` in the palette's space among those a
+    /// stroke of `width_px` may take, nearest first (ties by index).
+    pub fn nearest(&self, c: [u8; 3], m: usize, width_px: f32) -> Vec<usize> {
         let p = to_space(c, self.space);
         let mut by: Vec<(f32, usize)> = self
             .coords
             .iter()
             .enumerate()
+            .filter(|(i, _)| self.allows(*i, width_px))
             .map(|(i, q)| (dist2(*q, p), i))
             .collect();
         by.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
@@ -244,6 +334,56 @@ impl Visibility {
                 h[c][usize::from(photo[c])] += weight;
             }
         }
+    }
+
+    /// For each colour of a palette of pens, the pen of the drawer that would paint best where
+    /// the colour shows — least absolute error over the photo's values there, a pen at every
+    /// width the colour is drawn at and no other colour of the palette — or `None` where it
+    /// never shows (or for a palette that is not of pens). The colour itself when no other
+    /// pen does better.
+    pub fn best_pens(&self, palette: &Palette) -> Vec<Option<[u8; 3]>> {
+        let Some(pens) = &palette.pens else {
+            return vec![None; self.hist.len()];
+        };
+        let error = |h: &[[u32; 256]; 3], c: [u8; 3]| -> u64 {
+            (0..3)
+                .map(|ch| {
+                    h[ch]
+                        .iter()
+                        .enumerate()
+                        .map(|(v, &n)| u64::from(n) * u64::from((v as u8).abs_diff(c[ch])))
+                        .sum::<u64>()
+                })
+                .sum()
+        };
+        self.hist
+            .iter()
+            .enumerate()
+            .map(|(i, h)| {
+                let own = *palette.colors.get(i)?;
+                if h[0].iter().all(|&n| n == 0) {
+                    return None;
+                }
+                let widths = pens.widths.get(i)?;
+                let mut best = (error(h, own), own);
+                for d in &pens.drawer {
+                    let fits = widths.iter().all(|w| {
+                        pens.drawer.contains(&DrawerPen {
+                            rgb: d.rgb,
+                            width_px: *w,
+                        })
+                    });
+                    if d.rgb == own || !fits || palette.colors.contains(&d.rgb) {
+                        continue;
+                    }
+                    let e = error(h, d.rgb);
+                    if e < best.0 {
+                        best = (e, d.rgb);
+                    }
+                }
+                Some(best.1)
+            })
+            .collect()
     }
 
     /// For each colour, the weighted per-channel median of the photo where it shows — the
@@ -374,7 +514,7 @@ mod tests {
         let light_first: Vec<f32> = a.colors.iter().map(|c| rgb_to_lab(*c)[0]).collect();
         assert!(light_first.windows(2).all(|w| w[0] >= w[1]));
         for (i, c) in a.colors.iter().enumerate() {
-            assert_eq!(a.snap(*c), i);
+            assert_eq!(a.snap(*c, 6.0), i);
         }
     }
 
@@ -419,6 +559,6 @@ mod tests {
         let (q, moved) = p.recolored(&[[10, 10, 10], [250, 250, 250]]);
         assert_eq!(q.colors, vec![[250, 250, 250], [10, 10, 10]]);
         assert_eq!(moved, vec![1, 0]);
-        assert_eq!(q.snap([20, 20, 20]), 1);
+        assert_eq!(q.snap([20, 20, 20], 6.0), 1);
     }
 }

@@ -192,18 +192,53 @@ impl StrokeMethod {
 
 crate::named::named_enum!(StrokeMethod, "stroke method");
 
-/// One pen of a plan: a palette colour at one width.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+/// One pen of a plan: a palette colour at one width; for a plan drawn with the user's pens
+/// (`PlanParams::pens`), also the pen's name, colour and tip width.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct Pen {
     /// Index into the plan's palette.
     pub color: usize,
     pub width_px: f32,
+    /// The pen's name in the pen file (plans drawn with the user's pens).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// The pen's colour (the palette colour it is).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rgb: Option<[u8; 3]>,
+    /// The pen's tip width on paper, mm (`width_px` is it at the plan's scale).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub width_mm: Option<f64>,
+}
+
+/// The paper a plan drawn with the user's pens is planned for when none is given, mm: the
+/// cell's canvas (160 × 200 mm, the paper's sheet).
+pub const DEFAULT_PAPER_MM: [f64; 2] = [160.0, 200.0];
+
+/// The largest paper side accepted (mm): 10 m.
+pub const MAX_PAPER_MM: f64 = 10_000.0;
+
+/// A paper size in mm, checked: both sides finite, positive and at most [`MAX_PAPER_MM`].
+pub fn check_paper_mm(width_mm: f64, height_mm: f64) -> crate::Result<(f64, f64)> {
+    let ok = |v: f64| v.is_finite() && v > 0.0 && v <= MAX_PAPER_MM;
+    if ok(width_mm) && ok(height_mm) {
+        Ok((width_mm, height_mm))
+    } else {
+        Err(CoreError::param(
+            "size",
+            format!(
+                "{width_mm}x{height_mm} mm is not a paper size (each side 0 to {MAX_PAPER_MM} mm)"
+            ),
+        ))
+    }
 }
 
 /// A pen width must be a positive, finite number of px.
 pub(crate) fn positive_width(width_px: f32) -> bool {
     width_px.is_finite() && width_px > 0.0
 }
+
+/// Most strokes a plan may have (refinement tells strokes apart by 24 bits).
+pub const MAX_PLAN_STROKES: usize = (1 << 24) - 1;
 
 /// Most passes a cap may allow (beyond it a cap means nothing on any paper).
 pub const MAX_OVERDRAW_CAP: u32 = 1000;

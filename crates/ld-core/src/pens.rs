@@ -4,9 +4,12 @@
 //! rack slots are keyed by ([`used_pens`]; a plan lists them with [`Plan::pens`](crate::plan::Plan::pens)).
 //!
 //! One width (the default, the paper's 6 px) is the paper's planner: the plan records no pen
-//! list and a stroke's pen is its palette colour.
+//! list and a stroke's pen is its palette colour. A plan drawn with the user's pens
+//! ([`crate::pen_file`]) takes its widths from them and lists every pen it uses by name.
 
 use crate::error::CoreError;
+use crate::palette::DrawerPen;
+use crate::pen_file::PenFile;
 use crate::plan::{PlanParams, Stroke};
 
 pub use crate::params::Pen;
@@ -57,9 +60,17 @@ pub fn width_index(position: usize, count: usize, pens: usize) -> usize {
 }
 
 /// The pens a plan's strokes use — every (colour, width) pair, broad widths first, then by
-/// colour — for the plan's meta (empty for a one-width plan: there the pens are the palette).
-pub fn used_pens(strokes: &[Stroke], widths_px: &[f32]) -> Vec<Pen> {
-    if widths_px.len() <= 1 {
+/// colour — for the plan's meta: empty for a one-width plan without the user's pens (there
+/// the pens are the palette). With the user's pens (`drawn_with`: the pen file and its pens
+/// at the plan's scale, in file order) every pen is listed, with the name, colour and
+/// `width_mm` of the first pen of the file of that colour and width.
+pub fn used_pens(
+    strokes: &[Stroke],
+    widths_px: &[f32],
+    palette: &[[u8; 3]],
+    drawn_with: Option<(&PenFile, &[DrawerPen])>,
+) -> Vec<Pen> {
+    if widths_px.len() <= 1 && drawn_with.is_none() {
         return Vec::new();
     }
     let mut pens: Vec<(usize, usize)> = strokes
@@ -75,9 +86,22 @@ pub fn used_pens(strokes: &[Stroke], widths_px: &[f32]) -> Vec<Pen> {
     pens.sort_unstable();
     pens.dedup();
     pens.into_iter()
-        .map(|(w, color)| Pen {
-            color,
-            width_px: widths_px.get(w).copied().unwrap_or(f32::NAN),
+        .map(|(w, color)| {
+            let width_px = widths_px.get(w).copied().unwrap_or(f32::NAN);
+            let rgb = palette.get(color).copied();
+            let spec = drawn_with.and_then(|(file, drawer)| {
+                let at = drawer
+                    .iter()
+                    .position(|d| Some(d.rgb) == rgb && d.width_px == width_px)?;
+                file.pen.get(at)
+            });
+            Pen {
+                color,
+                width_px,
+                name: spec.map(|p| p.name.clone()),
+                rgb: spec.map(|p| p.color),
+                width_mm: spec.map(|p| p.width_mm),
+            }
         })
         .collect()
 }

@@ -9,9 +9,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::CoreError;
 use crate::params::{
-    CellOrder, ColorSpace, DEFAULT_DEPTH_BINS, DEFAULT_GRID, FirstPaintSummary, MAX_OVERDRAW_CAP,
-    Order, OverdrawCap, Pen, RefineSummary, StrokeMethod, check_palette_size, positive_width,
+    CellOrder, ColorSpace, DEFAULT_DEPTH_BINS, DEFAULT_GRID, DEFAULT_PAPER_MM, FirstPaintSummary,
+    MAX_OVERDRAW_CAP, MAX_PLAN_STROKES, Order, OverdrawCap, Pen, RefineSummary, StrokeMethod,
+    check_palette_size, check_paper_mm, positive_width,
 };
+use crate::pen_file::{PenFile, WHITE_PAPER};
 
 /// Version of contract 2 this crate writes and reads.
 pub const PLAN_VERSION: u32 = 1;
@@ -73,7 +75,8 @@ impl Stroke {
 pub struct PlanParams {
     /// Number of strokes N.
     pub n: usize,
-    /// Palette size k; `None` keeps each stroke's sampled colour.
+    /// Palette size k; `None` keeps each stroke's sampled colour. With `pens`: at most k of
+    /// the pens (`None`: all of them).
     pub k: Option<usize>,
     pub seed: u64,
     pub order: Order,
@@ -140,6 +143,17 @@ pub struct PlanParams {
     /// ([`crate::overdraw::cap_overdraw`]). `None` (the default, left out of the plan): no cap.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_overdraw: Option<u32>,
+    /// The pens the user owns and the paper's colour ([`PenFile`]): the palette is at most k
+    /// of them chosen for the photo ([`crate::pen_choice`]), every stroke has its pen's
+    /// colour and width (the pens set `width_px` and `widths_px`: a pen's `width_mm` at the
+    /// plan's scale, `paper_mm`), and the painting is on the paper's colour. Absent (left
+    /// out of the plan): k-means colours, widths in px, white paper.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pens: Option<PenFile>,
+    /// The paper the image is fitted inside (uniform scale, centred, as `ld-cli export` and
+    /// the cell's canvas fit it), mm; with `pens` only, [`DEFAULT_PAPER_MM`] when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub paper_mm: Option<[f64; 2]>,
 }
 
 impl Default for PlanParams {
@@ -168,6 +182,8 @@ impl Default for PlanParams {
             refine_passes: default_refine_passes(),
             refine_seconds: default_refine_seconds(),
             max_overdraw: None,
+            pens: None,
+            paper_mm: None,
         }
     }
 }
@@ -217,6 +233,12 @@ impl PlanParams {
     fn check(&self, pixel_count: Option<usize>) -> crate::Result<()> {
         if self.n == 0 {
             return Err(CoreError::param("n", "must be at least 1"));
+        }
+        if self.n > MAX_PLAN_STROKES {
+            return Err(CoreError::param(
+                "n",
+                format!("must be at most {MAX_PLAN_STROKES}, got {}", self.n),
+            ));
         }
         if let Some(pixels) = pixel_count.filter(|&p| self.n > p) {
             return Err(CoreError::param(
@@ -308,6 +330,7 @@ impl PlanParams {
                 format!("must be in 1..={MAX_OVERDRAW_CAP} passes, got {cap}"),
             ));
         }
+        self.check_pens()?;
         if self.slic_iterations > MAX_SLIC_ITERATIONS {
             return Err(CoreError::param(
                 "slic_iterations",
@@ -318,6 +341,37 @@ impl PlanParams {
             ));
         }
         Ok(())
+    }
+}
+
+impl PlanParams {
+    /// The rules of `pens` ([`PenFile::check`]) and `paper_mm` (a paper size, with pens only).
+    fn check_pens(&self) -> crate::Result<()> {
+        if let Some(pens) = &self.pens {
+            pens.check()
+                .map_err(|reason| CoreError::param("pens", reason))?;
+        }
+        match (self.paper_mm, &self.pens) {
+            (Some(_), None) => Err(CoreError::param(
+                "paper_mm",
+                "sets the scale of the pens' widths: give pens too",
+            )),
+            (Some([w, h]), Some(_)) => check_paper_mm(w, h).map(|_| ()).map_err(|e| match e {
+                CoreError::InvalidParameter { reason, .. } => CoreError::param("paper_mm", reason),
+                other => other,
+            }),
+            _ => Ok(()),
+        }
+    }
+
+    /// The paper the pens' widths are scaled to, mm ([`DEFAULT_PAPER_MM`] when not given).
+    pub fn paper_size_mm(&self) -> [f64; 2] {
+        self.paper_mm.unwrap_or(DEFAULT_PAPER_MM)
+    }
+
+    /// The paper's colour: the pen file's, white without pens.
+    pub fn paper_rgb(&self) -> [u8; 3] {
+        self.pens.as_ref().map_or(WHITE_PAPER, PenFile::paper_rgb)
     }
 }
 
@@ -372,9 +426,10 @@ pub struct PlanMeta {
     pub scene: serde_json::Value,
     /// The predictions in painting order with their seed and frame counts.
     pub predictions: Vec<PredictionSummary>,
-    /// The pens of a plan of several widths, one per (palette colour, width) its strokes use,
-    /// broad widths first; absent for one width, where the pens are the palette colours
-    /// ([`Plan::pens`] gives them either way).
+    /// The pens of a plan of several widths or drawn with the user's pens, one per (palette
+    /// colour, width) its strokes use, broad widths first, then by colour; the user's pens
+    /// with their name, colour and `width_mm`. Absent for one width without pens, where the
+    /// pens are the palette colours ([`Plan::pens`] gives them either way).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub pens: Vec<Pen>,
     /// What fitting and refinement did (fitted strokes only; absent in plans of plain strokes).
@@ -460,8 +515,13 @@ impl Plan {
 }
 
 impl Plan {
-    /// The plan's pens: `meta.pens` when it lists them (plans of several widths), else one pen
-    /// per palette colour at the strokes' width (plans of one width, which list no pens).
+    /// The paper's colour (the pen file's; white for a plan drawn without the user's pens).
+    pub fn paper_rgb(&self) -> [u8; 3] {
+        self.meta.parameters.paper_rgb()
+    }
+
+    /// The plan's pens: `meta.pens` when it lists them (plans of several widths and plans
+    /// drawn with the user's pens), else one pen per palette colour at the strokes' width.
     pub fn pens(&self) -> Vec<Pen> {
         if !self.meta.pens.is_empty() {
             return self.meta.pens.clone();
@@ -471,7 +531,11 @@ impl Plan {
             .first()
             .map_or(self.meta.parameters.width_px, |s| s.width_px);
         (0..self.meta.palette.len())
-            .map(|color| Pen { color, width_px })
+            .map(|color| Pen {
+                color,
+                width_px,
+                ..Pen::default()
+            })
             .collect()
     }
 
@@ -507,7 +571,10 @@ impl Plan {
                     p.color, p.width_px
                 ));
             }
-            if pens[..i].contains(p) {
+            if pens[..i]
+                .iter()
+                .any(|q| q.color == p.color && q.width_px == p.width_px)
+            {
                 return Err(format!("pen {i} is listed twice"));
             }
         }

@@ -20,16 +20,18 @@ use crate::orders::{StrokeKey, permutation};
 use crate::overdraw::cap_overdraw;
 use crate::painter::{self, Fitter, FrameRules, Painter, SeedPlace};
 use crate::painting_error::ErrorCanvas;
-use crate::palette::Palette;
+use crate::palette::{DrawerPen, Palette};
 use crate::params::{FirstPaintSummary, Order, OverdrawCap, RefineSummary, StrokeMethod};
-use crate::pens::{pen_widths_px, used_pens, width_index};
+use crate::pen_choice::{choose_pens, drawer_at_scale};
+use crate::pen_file::PenFile;
+use crate::pens::{pen_widths_px, set_pen_widths, used_pens, width_index};
 use crate::plan::{
     CanvasSize, FitSummary, PLAN_VERSION, Plan, PlanMeta, PlanParams, PredictionSummary, Stroke,
 };
 use crate::predictions::{Prediction, ordered_predictions};
 use crate::reference::Reference;
 use crate::refine::{RefineBudget, RefinedStroke, refine};
-use crate::render::{RgbImage, render_in_order, snapshot_counts};
+use crate::render::{RgbImage, render_on_paper, snapshot_counts};
 use crate::scene::Scene;
 use crate::seeds::{Seed, SlicParams, SlicWorkspace, seed_counts};
 use crate::strokes::{FreePalette, StrokeParams, make_stroke};
@@ -142,6 +144,8 @@ pub fn plan_scene(
         (photo, seeded)
     });
     let (photo, mut seeded) = (photo?, seeded);
+    // Drawn with the user's pens, the strokes take the chosen pens' widths.
+    let params = &with_pen_widths(params, photo.palette.as_ref())?;
     let framed = frames_stage(scene, params, &seeded.seeds);
     let as_grown = painted_as_grown(params);
     let superpixels = seeded.superpixels.take();
@@ -164,7 +168,7 @@ pub fn plan_scene(
         let mut strokes = ordered.strokes;
         let refined = refine_stage(&mut grown, &ordered.perm, scene, params, &mut strokes);
         let capped = overdraw_stage(params, canvas, strokes);
-        let rendered = render_stage(canvas, &capped.strokes)?;
+        let rendered = render_stage(params.paper_rgb(), canvas, &capped.strokes)?;
         Finished {
             strokes: capped.strokes,
             image: rendered.image,
@@ -179,9 +183,10 @@ pub fn plan_scene(
         s.index = i;
     }
     progress(Stage::Render, 1, 1);
+    let drawn_with = params.pens.as_ref().zip(photo.drawer.as_deref());
     Ok(plan_stage(
         scene,
-        params,
+        (params, drawn_with),
         &seeded,
         &framed,
         photo.palette,
@@ -189,15 +194,64 @@ pub fn plan_scene(
     ))
 }
 
-/// What the photo alone gives: the palette (with `k`) and the reference strokes sample.
+/// `params` with the widths of the pens of `palette` when it is a palette of the user's pens
+/// (the widths of the chosen pens, broad to fine; see [`crate::pens::set_pen_widths`]).
+fn with_pen_widths(params: &PlanParams, palette: Option<&Palette>) -> Result<PlanParams> {
+    let mut p = params.clone();
+    if let Some(palette) = palette.filter(|p| p.is_pens()) {
+        let widths: Vec<f32> = palette.pens().iter().map(|d| d.width_px).collect();
+        set_pen_widths(&mut p, &widths)?;
+    }
+    Ok(p)
+}
+
+/// What the photo alone gives: the palette (with `k`, or the user's pens) and the reference
+/// strokes sample.
 struct PhotoStage {
     palette: Option<Palette>,
     reference: Reference,
+    /// The user's pens at the plan's scale, in file order (plans drawn with them).
+    drawer: Option<Vec<DrawerPen>>,
 }
 
-/// The palette (k-means; fitted strokes get exactly k pens, plain ones keep the paper's
-/// palette) and the blurred reference.
+/// The palette and the blurred reference. The palette is k-means (fitted strokes get exactly
+/// k pens, plain ones keep the paper's palette), or the user's pens chosen for the photo.
 fn palette_stage(scene: &Scene, params: &PlanParams) -> Result<PhotoStage> {
+    let reference = || {
+        Reference::new(
+            &scene.image,
+            scene.width_px,
+            scene.height_px,
+            params.blur_sigma_px,
+            params.gradient_sigma_px,
+        )
+    };
+    if let Some(file) = &params.pens {
+        let canvas = (scene.width_px, scene.height_px);
+        let drawer = drawer_at_scale(file, canvas, params.paper_size_mm())?;
+        // Every pixel weighs the same.
+        let weights = None;
+        let chosen: Vec<DrawerPen> = choose_pens(
+            &scene.image,
+            weights,
+            &drawer,
+            params.k,
+            params.color_space,
+            params.paper_rgb(),
+        )
+        .into_iter()
+        .map(|i| drawer[i])
+        .collect();
+        return Ok(PhotoStage {
+            palette: Some(Palette::of_pens(
+                &chosen,
+                drawer.clone(),
+                params.color_space,
+            )),
+            reference: reference(),
+            drawer: Some(drawer),
+        });
+    }
     let palette = match params.k {
         Some(k) => {
             let p = Palette::kmeans(&scene.image, k, params.color_space, params.seed)?;
@@ -208,14 +262,11 @@ fn palette_stage(scene: &Scene, params: &PlanParams) -> Result<PhotoStage> {
         }
         None => None,
     };
-    let reference = Reference::new(
-        &scene.image,
-        scene.width_px,
-        scene.height_px,
-        params.blur_sigma_px,
-        params.gradient_sigma_px,
-    );
-    Ok(PhotoStage { palette, reference })
+    Ok(PhotoStage {
+        palette,
+        reference: reference(),
+        drawer: None,
+    })
 }
 
 /// The predictions in painting order, their seed counts and seeds.
@@ -389,10 +440,11 @@ fn painter_for<'a>(
         heading: None,
     };
     let palette = photo.palette.as_ref();
+    let paper = params.paper_rgb();
     Ok(match params.stroke_method {
-        StrokeMethod::Plain => painter::plain(w, h, &photo.reference, palette, sp)?,
+        StrokeMethod::Plain => painter::plain((w, h), paper, &photo.reference, palette, sp)?,
         StrokeMethod::Fitted => Painter::Fitted(Box::new(Fitter {
-            canvas: ErrorCanvas::white(&scene.image, w, h),
+            canvas: ErrorCanvas::on_paper(&scene.image, (w, h), paper),
             ctx: FitContext {
                 reference: &photo.reference,
                 palette,
@@ -540,7 +592,7 @@ fn refine_stage(
     };
     let (summary, refit_palette) = refine(
         &f.ctx,
-        (&scene.image, [255; 3]),
+        (&scene.image, params.paper_rgb()),
         &f.superpixels,
         &f.rules,
         &mut drawn,
@@ -593,10 +645,10 @@ struct RenderStage {
 /// Renders the final strokes in their order. The painting is what the plan's strokes render
 /// to (a viewer of plan.mcap sees the same): the footprints refinement composes were measured
 /// before the tour reversed some strokes, which moves a few anti-aliased pixels.
-fn render_stage((w, h): (usize, usize), strokes: &[Stroke]) -> Result<RenderStage> {
+fn render_stage(paper: [u8; 3], canvas: (usize, usize), strokes: &[Stroke]) -> Result<RenderStage> {
     let identity: Vec<usize> = (0..strokes.len()).collect();
-    let (image, snapshots) =
-        render_in_order(w, h, strokes, &identity, &snapshot_counts(strokes.len()))?;
+    let shots = snapshot_counts(strokes.len());
+    let (image, snapshots) = render_on_paper(paper, canvas, strokes, &identity, &shots)?;
     Ok(RenderStage { image, snapshots })
 }
 
@@ -618,7 +670,7 @@ struct Finished {
 /// predictions, pens, what fitting and the cap did) and the painting.
 fn plan_stage(
     scene: &Scene,
-    params: &PlanParams,
+    (params, drawn_with): (&PlanParams, Option<(&PenFile, &[DrawerPen])>),
     seeded: &SeedStage,
     framed: &FrameStage,
     palette: Option<Palette>,
@@ -648,6 +700,12 @@ fn plan_stage(
     let palette_colors = refit_palette
         .or(palette)
         .map_or_else(|| free_palette.into_colors(), |p| p.colors);
+    let pens = used_pens(
+        &finished.strokes,
+        &pen_widths_px(params),
+        &palette_colors,
+        drawn_with,
+    );
     let meta = PlanMeta {
         version: PLAN_VERSION,
         canvas: CanvasSize {
@@ -669,7 +727,7 @@ fn plan_stage(
             "meta": crate::wall_clock::without_wall_clock(&scene.meta),
         }),
         predictions,
-        pens: used_pens(&finished.strokes, &pen_widths_px(params)),
+        pens,
         fit: finished.first_paint.map(|first_paint| FitSummary {
             first_paint,
             refine,

@@ -1,9 +1,11 @@
 //! What pen-plotter exports share: fitting the canvas onto the paper (px → mm), paper sizes,
-//! and drawing-time estimates.
+//! and drawing-time estimates (at [`Motion::default`] for a plotter of no known profile).
 
 use serde::Serialize;
 
+pub use crate::color::hex;
 use crate::error::{CoreError, Result};
+pub use crate::params::{MAX_PAPER_MM, check_paper_mm};
 use crate::plan::Plan;
 
 /// Canvas px → paper mm: uniform scale, centred inside the paper minus a margin.
@@ -50,30 +52,24 @@ impl PaperFit {
         })
     }
 
+    /// The fit of `plan` on a paper of `paper_mm`; without one, on the paper the plan was
+    /// drawn for (its `paper_mm`, for a plan drawn with the user's pens), else 160 mm wide.
+    pub fn of_plan(plan: &Plan, paper_mm: Option<(f64, f64)>, margin_mm: f64) -> Result<Self> {
+        let params = &plan.meta.parameters;
+        let drawn_for = params.pens.as_ref().map(|_| {
+            let [w, h] = params.paper_size_mm();
+            (w, h)
+        });
+        let c = plan.meta.canvas;
+        Self::new(c.width_px, c.height_px, paper_mm.or(drawn_for), margin_mm)
+    }
+
     /// A canvas point in paper mm, y down (SVG's convention).
     pub fn to_mm(&self, p: [f32; 2]) -> (f64, f64) {
         (
             self.offset_x_mm + f64::from(p[0]) * self.mm_per_px,
             self.offset_y_mm + f64::from(p[1]) * self.mm_per_px,
         )
-    }
-}
-
-/// The largest paper side accepted (mm): 10 m.
-pub const MAX_PAPER_MM: f64 = 10_000.0;
-
-/// A paper size in mm, checked: both sides finite, positive and at most [`MAX_PAPER_MM`].
-pub fn check_paper_mm(width_mm: f64, height_mm: f64) -> Result<(f64, f64)> {
-    let ok = |v: f64| v.is_finite() && v > 0.0 && v <= MAX_PAPER_MM;
-    if ok(width_mm) && ok(height_mm) {
-        Ok((width_mm, height_mm))
-    } else {
-        Err(CoreError::param(
-            "size",
-            format!(
-                "{width_mm}x{height_mm} mm is not a paper size (each side 0 to {MAX_PAPER_MM} mm)"
-            ),
-        ))
     }
 }
 
@@ -111,6 +107,19 @@ pub struct Motion {
     pub pen_cycle_s: f64,
     /// Seconds a pen change takes (the operator swapping pens).
     pub pen_change_s: f64,
+}
+
+impl Default for Motion {
+    /// A pen plotter of no known profile (the SVG export's assumption): 40 mm/s drawing,
+    /// 120 mm/s travel, 0.3 s a pen lift and lowering, 30 s a pen change.
+    fn default() -> Self {
+        Self {
+            draw_mm_s: 40.0,
+            travel_mm_s: 120.0,
+            pen_cycle_s: 0.3,
+            pen_change_s: 30.0,
+        }
+    }
 }
 
 /// A drawing-time estimate and the figures behind it.
@@ -159,11 +168,6 @@ pub fn estimate(plan: &Plan, fit: &PaperFit, order: &[usize], motion: &Motion) -
         pen_changes: changes,
         seconds,
     }
-}
-
-/// `#rrggbb`.
-pub fn hex(rgb: [u8; 3]) -> String {
-    format!("#{:02x}{:02x}{:02x}", rgb[0], rgb[1], rgb[2])
 }
 
 #[cfg(test)]

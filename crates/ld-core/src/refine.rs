@@ -78,8 +78,9 @@ enum Change {
 pub const PALETTE_REFITS: usize = 3;
 
 /// Moves each palette colour to the median of the photo where it shows in the painting (the
-/// colour minimising the absolute error there), again while that lowers the painting's error;
-/// a colour that would collide with another keeps its place, so the palette keeps exactly its
+/// colour minimising the absolute error there) — a palette of the user's pens to the pen of
+/// the drawer that paints best there — again while that lowers the painting's error; a
+/// colour that would collide with another keeps its place, so the palette keeps exactly its
 /// k colours. Returns the refit palette, or `None` when no refit helped.
 fn refit_palette(
     layers: &mut Layers,
@@ -91,7 +92,13 @@ fn refit_palette(
     let mut changed = false;
     for _ in 0..PALETTE_REFITS {
         let palette_index: Vec<Option<usize>> = strokes.iter().map(|s| s.palette_index).collect();
-        let medians = layers.visibility(&palette_index, current.len()).medians();
+        let shown = layers.visibility(&palette_index, current.len());
+        // A palette of pens moves to other pens of the drawer, any other to the medians.
+        let medians = if current.is_pens() {
+            shown.best_pens(&current)
+        } else {
+            shown.medians()
+        };
         let mut colors = current.colors.clone();
         for (i, m) in medians.into_iter().enumerate() {
             if let Some(m) = m.filter(|m| !colors.contains(m)) {
@@ -138,7 +145,7 @@ pub fn refine(
     let started = Instant::now();
     let drawn: Vec<(&Footprint, [u8; 3])> = strokes.iter().map(|s| (&s.footprint, s.rgb)).collect();
     let Some(mut layers) = Layers::new(photo, (w, h), paper, &drawn) else {
-        // Too many strokes to stack (see `layers::MAX_LAYERED_STROKES`): left as painted.
+        // Too many strokes to stack (see `Layers::new`): left as painted.
         return (RefineSummary::default(), None);
     };
     let mut summary = RefineSummary {
@@ -272,7 +279,7 @@ fn recoloured(
 ) -> Option<Candidate> {
     let (p, mean) = (ctx.palette?, layers.visible_mean(&s.footprint, pos)?);
     let colors: Vec<usize> = p
-        .nearest(rgb_u8(mean), COLOR_CANDIDATES)
+        .nearest(rgb_u8(mean), COLOR_CANDIDATES, ctx.stroke.width_px)
         .into_iter()
         .filter(|&k| p.colors[k] != s.rgb)
         .collect();

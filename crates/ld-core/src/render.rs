@@ -1,5 +1,6 @@
 //! Step 6 of the method: rendering. Opaque, anti-aliased, round-capped strokes composited in
-//! order on a white canvas (tiny-skia), with snapshots after given stroke counts.
+//! order on a canvas of the paper's colour (white, or a pen file's paper; tiny-skia), with
+//! snapshots after given stroke counts.
 
 use tiny_skia::{
     FillRule, LineCap, LineJoin, Paint, PathBuilder, Pixmap, Stroke as SkStroke, Transform,
@@ -47,10 +48,15 @@ impl CanvasPixels for RgbImage {
 impl RgbImage {
     /// A white image.
     pub fn white(width_px: usize, height_px: usize) -> Self {
+        Self::filled(width_px, height_px, [255; 3])
+    }
+
+    /// An image of one colour.
+    pub fn filled(width_px: usize, height_px: usize, rgb: [u8; 3]) -> Self {
         Self {
             width_px,
             height_px,
-            data: vec![255; width_px * height_px * 3],
+            data: rgb.repeat(width_px * height_px),
         }
     }
 
@@ -71,6 +77,11 @@ impl RgbImage {
 impl Canvas {
     /// A white canvas.
     pub fn new(width_px: usize, height_px: usize) -> Result<Self> {
+        Self::on_paper(width_px, height_px, [255; 3])
+    }
+
+    /// A canvas of the paper's colour.
+    pub fn on_paper(width_px: usize, height_px: usize, paper: [u8; 3]) -> Result<Self> {
         let mut pixmap = u32::try_from(width_px)
             .ok()
             .zip(u32::try_from(height_px).ok())
@@ -81,7 +92,9 @@ impl Canvas {
                     format!("cannot allocate a {width_px}x{height_px} canvas"),
                 )
             })?;
-        pixmap.fill(tiny_skia::Color::WHITE);
+        pixmap.fill(tiny_skia::Color::from_rgba8(
+            paper[0], paper[1], paper[2], 255,
+        ));
         Ok(Self { pixmap })
     }
 
@@ -167,8 +180,8 @@ pub fn snapshot_counts(n: usize) -> Vec<usize> {
     v
 }
 
-/// Renders strokes in the given order, returning the final painting and a snapshot after each
-/// count in `snapshots` (ascending).
+/// Renders strokes in the given order on white, returning the final painting and a snapshot
+/// after each count in `snapshots` (ascending).
 pub fn render_in_order(
     width_px: usize,
     height_px: usize,
@@ -176,7 +189,18 @@ pub fn render_in_order(
     order: &[usize],
     snapshots: &[usize],
 ) -> Result<(RgbImage, Vec<(usize, RgbImage)>)> {
-    let mut canvas = Canvas::new(width_px, height_px)?;
+    render_on_paper([255; 3], (width_px, height_px), strokes, order, snapshots)
+}
+
+/// [`render_in_order`] on a paper of colour `paper`.
+pub fn render_on_paper(
+    paper: [u8; 3],
+    (width_px, height_px): (usize, usize),
+    strokes: &[Stroke],
+    order: &[usize],
+    snapshots: &[usize],
+) -> Result<(RgbImage, Vec<(usize, RgbImage)>)> {
+    let mut canvas = Canvas::on_paper(width_px, height_px, paper)?;
     let mut shots = Vec::with_capacity(snapshots.len());
     let mut next = snapshots.iter().peekable();
     while next.peek() == Some(&&0) {

@@ -54,19 +54,20 @@ pub struct StrokeColor {
     pub rgb: [u8; 3],
 }
 
-/// Picks the stroke colour at a seed: the reference colour, snapped to the palette if any.
-/// Without a palette, colours are collected in order of first use into `free_palette`.
+/// Picks the colour of a stroke of `width_px` at a seed: the reference colour, snapped to the
+/// palette if any. Without a palette, colours are collected in order of first use into
+/// `free_palette`.
 pub fn stroke_color(
     reference: &Reference,
-    x: usize,
-    y: usize,
+    (x, y): (usize, usize),
+    width_px: f32,
     palette: Option<&Palette>,
     free_palette: &mut FreePalette,
 ) -> StrokeColor {
     let sampled = rgb_u8(reference.at(x, y));
     match palette {
         Some(p) => {
-            let index = p.snap(sampled);
+            let index = p.snap(sampled, width_px);
             StrokeColor {
                 index,
                 rgb: p.colors[index],

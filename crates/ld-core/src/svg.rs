@@ -1,6 +1,12 @@
 //! Layered SVG for pen plotters (vpype, AxiDraw, Inkscape): physical size in mm with a matching
 //! viewBox, one Inkscape layer per pen, paths in drawing order, and a `%` documentation layer
 //! (which AxiDraw never plots) holding the plan's parameters.
+//!
+//! Each layer's `<g>` carries the pen's `stroke` and `stroke-width` and its paths none of
+//! their own (in a plan of one pen per width), so that `vpype read` gives the layer
+//! `vp_color` and `vp_pen_width`; its `inkscape:label` starts with the layer number (vpype
+//! takes the layer id from the label's first digits) followed by the pen's name for a plan
+//! drawn with the user's pens — stroked at the pen's own `width_mm` — or its colour.
 
 use std::fmt::Write as _;
 
@@ -139,12 +145,21 @@ pub fn plan_to_svg(plan: &Plan, fit: &PaperFit, mode: SvgLayers) -> (String, Svg
         } else {
             ""
         };
-        let width = members.first().map_or(1.0, |&i| {
-            f64::from(plan.strokes[i].width_px) * fit.mm_per_px
+        let listed = pens.get(*pen).filter(|_| !plan.meta.pens.is_empty());
+        // A pen of the user's keeps its own width; any other pen is its px at the fit.
+        let own_mm = listed.and_then(|p| p.name.as_ref().and(p.width_mm));
+        let width = own_mm.unwrap_or_else(|| {
+            members.first().map_or(1.0, |&i| {
+                f64::from(plan.strokes[i].width_px) * fit.mm_per_px
+            })
         });
-        // A plan of several widths names each layer's pen width too.
-        let label = match pens.get(*pen).filter(|_| !plan.meta.pens.is_empty()) {
-            Some(_) => format!("{} {}mm", hex(rgb), fmt_mm(width)),
+        // A plan of several widths names each layer's pen width too; the user's pens go by
+        // their names.
+        let label = match listed {
+            Some(p) => match &p.name {
+                Some(name) => escape(name),
+                None => format!("{} {}mm", hex(rgb), fmt_mm(width)),
+            },
             None => hex(rgb),
         };
         let _ = writeln!(
@@ -175,7 +190,7 @@ pub fn plan_to_svg(plan: &Plan, fit: &PaperFit, mode: SvgLayers) -> (String, Svg
                 let _ = write!(d, " L{},{}", fmt_mm(x + DOT_MM), fmt_mm(y));
             }
             let w = f64::from(st.width_px) * fit.mm_per_px;
-            if (w - width).abs() > 1e-9 {
+            if own_mm.is_none() && (w - width).abs() > 1e-9 {
                 let _ = writeln!(
                     s,
                     r#"    <path id="s{}" stroke-width="{}" d="{d}"/>"#,

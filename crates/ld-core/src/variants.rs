@@ -65,7 +65,7 @@ pub fn footprint_colors(ctx: &FitContext, fp: &Footprint) -> Vec<PenColor> {
     let mean = rgb_u8(mean);
     match ctx.palette {
         Some(p) => p
-            .nearest(mean, COLOR_CANDIDATES)
+            .nearest(mean, COLOR_CANDIDATES, ctx.stroke.width_px)
             .into_iter()
             .map(|i| (Some(i), p.colors[i]))
             .collect(),
@@ -244,7 +244,7 @@ pub fn best_variant(
     let (w, h) = (canvas.image.width_px, canvas.image.height_px);
     let (sx, sy) = (seed.0 as usize, seed.1 as usize);
     let start = match ctx.palette {
-        Some(p) => p.colors[p.snap(rgb_u8(ctx.reference.at(sx, sy)))],
+        Some(p) => p.colors[p.snap(rgb_u8(ctx.reference.at(sx, sy)), ctx.stroke.width_px)],
         None => rgb_u8(ctx.reference.at(sx, sy)),
     };
     let shapes = shapes(ctx, &canvas.image, seed, start, kinds);

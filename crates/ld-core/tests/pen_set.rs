@@ -64,6 +64,7 @@ fn broad_pens_block_in_each_prediction_and_fine_ones_finish_it() {
         let pen = Pen {
             color: s.color,
             width_px: s.width_px,
+            ..Pen::default()
         };
         if !used.contains(&pen) {
             used.push(pen);

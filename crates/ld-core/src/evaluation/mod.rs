@@ -205,14 +205,14 @@ pub fn evaluate_keeping(
     let band = silhouette::boundary_band(scene, params.band_px);
     let early = strokes_at(params.early_fraction, n);
 
-    let blank = vec![255u8; w * h * 3];
+    let blank = plan.paper_rgb().repeat(w * h);
     let (blank_all, blank_things) = scorer.score(&blank);
     let mut curve = Vec::new();
     let mut curve_things = Vec::new();
     let mut silhouette_first = None;
     let mut snapshots = Vec::new();
     let mut final_score = None;
-    let replayed = replay::replay(&plan.strokes, w, h, &counts, |c| {
+    let replayed = replay::replay((&plan.strokes, plan.paper_rgb()), w, h, &counts, |c| {
         // Every fraction that lands on this count (several may, on a short plan).
         let here: Vec<f64> = fractions
             .iter()

@@ -33,16 +33,16 @@ pub fn add_coverage(stroke: &Stroke, width_px: usize, height_px: usize, coverage
     }
 }
 
-/// Draws `strokes` in order on a white canvas, calling `at` after each count in `counts`
-/// (ascending; counts beyond the plan are ignored).
+/// Draws `strokes` in order on a canvas of the paper's colour, calling `at` after each count
+/// in `counts` (ascending; counts beyond the plan are ignored).
 pub fn replay(
-    strokes: &[Stroke],
+    (strokes, paper): (&[Stroke], [u8; 3]),
     width_px: usize,
     height_px: usize,
     counts: &[usize],
     mut at: impl FnMut(Checkpoint<'_>),
 ) -> Result<ReplaySummary> {
-    let mut canvas = Canvas::new(width_px, height_px)?;
+    let mut canvas = Canvas::on_paper(width_px, height_px, paper)?;
     let mut coverage = vec![0u32; width_px * height_px];
     let mut next = counts.iter().copied().peekable();
     let mut snapshot = |done: usize, canvas: &Canvas, coverage: &[u32]| {
@@ -105,7 +105,7 @@ mod tests {
             .map(|i| line(vec![[5.0 + 8.0 * i as f32, 5.0]], 4.0))
             .collect();
         let mut seen = Vec::new();
-        let sum = replay(&strokes, 40, 10, &[0, 2, 4, 9], |c| {
+        let sum = replay((&strokes, [255; 3]), 40, 10, &[0, 2, 4, 9], |c| {
             let painted = c.coverage.iter().filter(|&&v| v > 0).count();
             seen.push((c.strokes, painted, c.image.data.iter().any(|&v| v != 255)));
         })
