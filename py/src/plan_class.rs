@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use ld_core::atomic::write_bytes;
 use ld_core::plan_io::{read_plan, write_plan_json, write_plan_mcap};
 use ld_core::plotter::{PaperFit, check_paper_mm, parse_size};
-use ld_core::render::{render_in_order, snapshot_counts};
+use ld_core::render::{render_on_paper, snapshot_counts};
 use ld_core::svg::{SvgLayers, plan_to_svg};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayMethods};
 use pyo3::prelude::*;
@@ -145,7 +145,8 @@ impl Plan {
 
     /// Writes a layered SVG for pen plotters (vpype, AxiDraw, Inkscape), atomically: paper
     /// `size` as `"160x200mm"`, `"21x29.7cm"`, `"8.5x11in"` or `(width_mm, height_mm)`
-    /// (default: 160 mm wide, the canvas' aspect), a blank `margin_mm` on every side, and
+    /// (default: the paper a plan drawn with pens was planned for, else 160 mm wide, the
+    /// canvas' aspect), a blank `margin_mm` on every side, and
     /// `pen_order` `"by-color"` (one layer per pen) or `"exact"` (the drawing order, a pause
     /// at every pen swap). Returns what the SVG holds (layers, paths, pen changes, scale).
     #[pyo3(signature = (path, size=None, margin_mm=0.0, pen_order="by-color"))]
@@ -170,8 +171,7 @@ impl Plan {
                 }
             },
         };
-        let (w, h) = self.size();
-        let fit = PaperFit::new(w, h, paper, margin_mm).map_err(core_err)?;
+        let fit = PaperFit::of_plan(&self.inner, paper, margin_mm).map_err(core_err)?;
         let summary = py
             .detach(|| {
                 let (svg, summary) = plan_to_svg(&self.inner, &fit, layers);
@@ -202,11 +202,11 @@ impl Plan {
             // The planner's own painting: copying it is cheaper than drawing N strokes again.
             return Ok(painting.bind(py).to_owned_array().into_pyarray(py));
         }
-        let (w, h) = self.size();
+        let (canvas, paper) = (self.size(), self.inner.paper_rgb());
         let strokes = &self.inner.strokes[..upto];
         let order: Vec<usize> = (0..upto).collect();
         let (image, _) = py
-            .detach(|| render_in_order(w, h, strokes, &order, &[]))
+            .detach(|| render_on_paper(paper, canvas, strokes, &order, &[]))
             .map_err(core_err)?;
         image_array(py, image)
     }
@@ -225,12 +225,12 @@ impl Plan {
     #[getter]
     fn snapshots<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let shots = self.snapshots.get_or_try_init(py, || -> PyResult<_> {
-            let (w, h) = self.size();
+            let (canvas, paper) = (self.size(), self.inner.paper_rgb());
             let strokes = &self.inner.strokes;
             let order: Vec<usize> = (0..strokes.len()).collect();
             let counts = snapshot_counts(strokes.len());
             let (_, shots) = py
-                .detach(|| render_in_order(w, h, strokes, &order, &counts))
+                .detach(|| render_on_paper(paper, canvas, strokes, &order, &counts))
                 .map_err(core_err)?;
             shots
                 .into_iter()
@@ -288,6 +288,21 @@ impl Plan {
     #[getter]
     fn meta<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
         to_py(py, &self.inner.meta)
+    }
+
+    /// The plan's pens, a new list of dicts (`color`: palette index, `width_px`; and for a
+    /// plan drawn with the user's pens `name`, `rgb`, `width_mm`): one per palette colour
+    /// and width its strokes use (`Plan::pens`).
+    #[getter]
+    fn pens<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        to_py(py, &self.inner.pens())
+    }
+
+    /// The paper's colour, (r, g, b): the pen file's, white for a plan without pens.
+    #[getter]
+    fn paper(&self) -> (u8, u8, u8) {
+        let [r, g, b] = self.inner.paper_rgb();
+        (r, g, b)
     }
 
     /// Every stroke's points, (P, 2) float32 [x, y] in canvas px (y down), stroke after

@@ -8,6 +8,10 @@
 //! - `k-means`: no pens at all, the unconstrained k-means palette, strokes at the finest pen's
 //!   width in px.
 //!
+//! Besides each painting's figures, `quantised` is the MAE of the photo with every pixel
+//! snapped to the nearest colour of the palette or the paper (in RGB): the error the choice
+//! itself minimises.
+//!
 //! ```text
 //! cargo run --release -p ld-core --example pen_choice -- SCENE.npz PENS.toml K [N] [WxH_MM]
 //! ```
@@ -56,6 +60,24 @@ fn nearest_pens_to_kmeans(
         paper: file.paper,
         pen: picked.into_iter().map(|i| file.pen[i].clone()).collect(),
     })
+}
+
+/// MAE of `photo` with each pixel snapped to the nearest of `colors` and `paper` (RGB).
+fn quantised_mae(photo: &[u8], colors: &[[u8; 3]], paper: [u8; 3]) -> f64 {
+    let all: Vec<[u8; 3]> = colors.iter().copied().chain([paper]).collect();
+    let total: u64 = photo
+        .chunks_exact(3)
+        .map(|p| {
+            let d2 = |c: &[u8; 3]| {
+                (0..3)
+                    .map(|i| (i32::from(p[i]) - i32::from(c[i])).pow(2))
+                    .sum::<i32>()
+            };
+            let c = all.iter().min_by_key(|c| d2(c)).copied().unwrap_or(paper);
+            (0..3).map(|i| u64::from(p[i].abs_diff(c[i]))).sum::<u64>()
+        })
+        .sum();
+    total as f64 / photo.len().max(1) as f64
 }
 
 fn run() -> Result<(), String> {
@@ -117,7 +139,7 @@ fn run() -> Result<(), String> {
         "scene {}x{} px, paper {}x{} mm, k = {k}, N = {n}, width {finest:.3} px",
         scene.width_px, scene.height_px, paper_mm[0], paper_mm[1]
     );
-    println!("| palette | pens | MAE | SSIM | bare |\n|---|---|---|---|---|");
+    println!("| palette | pens | quantised | MAE | SSIM | bare |\n|---|---|---|---|---|---|");
     for (name, params) in cases {
         let p: Painting = plan_scene(&scene, &params, quiet).map_err(|e| e.to_string())?;
         let (w, h) = canvas;
@@ -130,12 +152,13 @@ fn run() -> Result<(), String> {
             .filter_map(|pen| pen.name.clone())
             .collect();
         println!(
-            "| {name} | {} | {:.2} | {:.4} | {:.1} % |",
+            "| {name} | {} | {:.2} | {:.2} | {:.4} | {:.1} % |",
             if names.is_empty() {
                 format!("{} colours", p.plan.meta.palette.len())
             } else {
                 names.join(", ")
             },
+            quantised_mae(&scene.image, &p.plan.meta.palette, p.plan.paper_rgb()),
             mae(&p.image.data, &scene.image),
             ssim(&p.image.data, &scene.image, w, h),
             100.0 * coverage.bare_share
