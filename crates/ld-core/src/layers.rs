@@ -45,6 +45,8 @@ struct Head {
 struct Stacks {
     heads: Vec<Head>,
     arena: Vec<Entry>,
+    /// Entries of the arena no stack owns any more (left behind by stacks that moved).
+    abandoned: usize,
 }
 
 /// Room left for more strokes in each painted pixel's stack, so that refinement rarely moves
@@ -84,7 +86,11 @@ impl Stacks {
                 h.len += 1;
             }
         }
-        Some(Self { heads, arena })
+        Some(Self {
+            heads,
+            arena,
+            abandoned: 0,
+        })
     }
 
     #[inline]
@@ -106,14 +112,25 @@ impl Stacks {
     /// Puts stroke `pos` at coverage `a` into pixel `i`'s stack, in drawing order; `false`
     /// when the arena is full (2^32 entries).
     fn insert(&mut self, i: usize, pos: u32, a: u8) -> bool {
+        if self.heads[i].len == self.heads[i].cap && self.abandoned > self.arena.len() / 4 {
+            self.compact();
+        }
         let h = self.heads[i];
         if h.len == h.cap {
             let cap = (2 * h.cap).max(SLACK);
+            self.abandoned += h.cap as usize;
             let Ok(start) = u32::try_from(self.arena.len()) else {
                 return false;
             };
             if u32::try_from(self.arena.len() + cap as usize).is_err() {
                 return false;
+            }
+            // The arena grows by an eighth at a time, not by doubling (it is the largest
+            // thing refinement holds).
+            let room = self.arena.capacity() - self.arena.len();
+            if room < cap as usize {
+                self.arena
+                    .reserve_exact((cap as usize).max(self.arena.len() / 8));
             }
             let old = h.start as usize..(h.start + h.len) as usize;
             self.arena.extend_from_within(old);
@@ -131,6 +148,33 @@ impl Stacks {
         s[at] = entry(pos, a);
         h.len += 1;
         true
+    }
+
+    /// Moves every stack down over the entries no stack owns, in place, each keeping at most
+    /// [`SLACK`] free entries (never more than it had), and gives the freed end back.
+    fn compact(&mut self) {
+        let mut order: Vec<u32> = (0..self.heads.len() as u32)
+            .filter(|&i| self.heads[i as usize].cap > 0)
+            .collect();
+        order.sort_unstable_by_key(|&i| self.heads[i as usize].start);
+        let mut write = 0u32;
+        for i in order {
+            let h = &mut self.heads[i as usize];
+            // Stacks are visited by where they start, so `write` never passes this one's start
+            // and the room it keeps ends where its old room ended, at the latest.
+            let cap = h.cap.min(h.len + SLACK);
+            self.arena
+                .copy_within(h.start as usize..(h.start + h.len) as usize, write as usize);
+            *h = Head {
+                start: write,
+                len: h.len,
+                cap,
+            };
+            write += cap;
+        }
+        self.arena.truncate(write as usize);
+        self.arena.shrink_to(write as usize + write as usize / 8);
+        self.abandoned = 0;
     }
 }
 
@@ -418,5 +462,21 @@ mod tests {
         );
         assert_eq!(s.get(1).iter().map(|&e| pos_of(e)).collect::<Vec<_>>(), [1]);
         assert_eq!(s.get(0).iter().map(|&e| pos_of(e)).collect::<Vec<_>>(), [0]);
+        // Compacting keeps every stack as it was and drops what moved stacks left behind.
+        let before: Vec<Vec<Entry>> = (0..4).map(|i| s.get(i).to_vec()).collect();
+        let len = s.arena.len();
+        s.compact();
+        assert!(s.arena.len() < len, "{} of {len}", s.arena.len());
+        let after: Vec<Vec<Entry>> = (0..4).map(|i| s.get(i).to_vec()).collect();
+        assert_eq!(after, before);
+        assert!(s.insert(0, 3, 7) && s.insert(0, 1, 7));
+        assert_eq!(
+            s.get(0).iter().map(|&e| pos_of(e)).collect::<Vec<_>>(),
+            [0, 1, 3]
+        );
+        assert_eq!(
+            s.get(3).iter().map(|&e| pos_of(e)).collect::<Vec<_>>(),
+            [2, 7, 9]
+        );
     }
 }
