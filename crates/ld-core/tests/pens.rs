@@ -78,20 +78,28 @@ fn plan(scene: &Scene, params: &PlanParams) -> Painting {
 #[test]
 fn the_pens_the_photo_needs_are_chosen_and_paint_it_better_than_the_first_ones() {
     let scene = scene();
-    let chosen = plan(&scene, &with_pens(pens(), Some(4), 900));
-    let names: Vec<String> = chosen
-        .plan
-        .meta
-        .pens
-        .iter()
-        .map(|p| p.name.clone().unwrap())
-        .collect();
-    for name in &names {
-        assert!(
-            ["sky 5", "grass 6", "orange 7", "stripe 8"].contains(&name.as_str()),
-            "{names:?}"
-        );
+    // Without refinement (which may swap pens for others of the file) the palette is the
+    // choice itself.
+    for refine_passes in [0, 1] {
+        let p = plan(&scene, &PlanParams {
+            refine_passes,
+            ..with_pens(pens(), Some(4), 900)
+        });
+        let names: Vec<String> = p
+            .plan
+            .meta
+            .pens
+            .iter()
+            .map(|p| p.name.clone().unwrap())
+            .collect();
+        for name in &names {
+            assert!(
+                ["sky 5", "grass 6", "orange 7", "stripe 8"].contains(&name.as_str()),
+                "{refine_passes} passes: {names:?}"
+            );
+        }
     }
+    let chosen = plan(&scene, &with_pens(pens(), Some(4), 900));
     let mut first = pens();
     first.pen.truncate(4);
     let first = plan(&scene, &with_pens(first, None, 900));
