@@ -13,7 +13,7 @@ use crate::palette::Palette;
 use crate::reference::Reference;
 use crate::render::{Canvas, RgbImage};
 use crate::seeds::Seed;
-use crate::strokes::{StrokeColor, StrokeParams, free_index, grow_stroke, stroke_color};
+use crate::strokes::{FreePalette, StrokeColor, StrokeParams, grow_stroke, stroke_color};
 use crate::variants::{
     ALL_SHAPES, Candidate, FIRST_SHAPES, FitContext, PenColor, Shape, best_variant,
 };
@@ -85,7 +85,7 @@ pub enum Painter<'a> {
 impl Painter<'_> {
     /// Makes and paints the stroke of one seed. Free colours (no palette) are collected in
     /// `free_palette` in order of first use.
-    pub fn place(&mut self, at: SeedPlace, free_palette: &mut Vec<[u8; 3]>) -> Placed {
+    pub fn place(&mut self, at: SeedPlace, free_palette: &mut FreePalette) -> Placed {
         let seed = (at.seed.x, at.seed.y);
         match self {
             Painter::Plain {
@@ -95,7 +95,8 @@ impl Painter<'_> {
                 stroke,
             } => {
                 let (x, y) = (seed.0 as usize, seed.1 as usize);
-                let color = stroke_color(reference, x, y, *palette, free_palette);
+                let color =
+                    stroke_color(reference, (x, y), stroke.width_px, *palette, free_palette);
                 let points =
                     grow_stroke(reference, canvas, (x as f32, y as f32), color.rgb, *stroke);
                 canvas.draw_points(&points, stroke.width_px, color.rgb);
@@ -198,11 +199,13 @@ impl Fitter<'_> {
             let (x, y) = (i % w, i / w);
             let points = vec![[x as f32, y as f32]];
             let footprint = Footprint::of(&points, self.ctx.stroke.width_px, w, h);
+            let width_px = self.ctx.stroke.width_px;
             let colors: Vec<PenColor> = match self.ctx.palette {
                 Some(p) => p
                     .colors
                     .iter()
                     .enumerate()
+                    .filter(|(k, _)| p.allows(*k, width_px))
                     .map(|(k, &c)| (Some(k), c))
                     .collect(),
                 None => vec![(None, rgb_u8(self.ctx.reference.at(x, y)))],
@@ -239,12 +242,21 @@ impl Fitter<'_> {
         let seed = (at.seed.x, at.seed.y);
         let rules = self.rules;
         let palette = self.ctx.palette;
+        let width_px = self.ctx.stroke.width_px;
+        let a_pen = |c: [u8; 3]| {
+            palette.is_none_or(|p| {
+                p.colors
+                    .iter()
+                    .enumerate()
+                    .any(|(k, &q)| q == c && p.allows(k, width_px))
+            })
+        };
         let (from, rgb) = still_dot(
             self.superpixels.pixels(at.rank, at.index),
             &self.canvas.image,
             |i| rules.keeps_place(i, at.depth_bin, seed),
-            self.ctx.stroke.width_px,
-            |c| palette.is_none_or(|p| p.colors.contains(&c)),
+            width_px,
+            a_pen,
         )?;
         let points = vec![[from.0 as f32, from.1 as f32]];
         let footprint = Footprint::of(
@@ -255,7 +267,8 @@ impl Fitter<'_> {
         );
         let mut delta = Vec::new();
         self.canvas.deltas(&footprint, &[rgb], &mut delta);
-        let palette_index = palette.and_then(|p| p.colors.iter().position(|&c| c == rgb));
+        let palette_index = palette
+            .and_then(|p| (0..p.len()).find(|&k| p.colors[k] == rgb && p.allows(k, width_px)));
         (delta == [0]).then_some((
             Candidate {
                 points,
@@ -274,7 +287,7 @@ impl Fitter<'_> {
     /// and its alternatives — else a dot that changes nothing, else the least harmful of the
     /// above, of every shape from every pixel of the superpixel that keeps the stroke's place
     /// and of a dot there in every palette colour.
-    fn place(&mut self, at: SeedPlace, free_palette: &mut Vec<[u8; 3]>) -> Placed {
+    fn place(&mut self, at: SeedPlace, free_palette: &mut FreePalette) -> Placed {
         let seed = (at.seed.x, at.seed.y);
         let best = self.fit(at);
         match best.as_ref().map(|(c, _)| c.delta) {
@@ -287,7 +300,14 @@ impl Fitter<'_> {
             // No shape covers a pixel (not for a seed on the canvas, which a dot covers): the
             // plain colour, as a dot.
             let (x, y) = (seed.0 as usize, seed.1 as usize);
-            let color = stroke_color(self.ctx.reference, x, y, self.ctx.palette, free_palette);
+            let width_px = self.ctx.stroke.width_px;
+            let color = stroke_color(
+                self.ctx.reference,
+                (x, y),
+                width_px,
+                self.ctx.palette,
+                free_palette,
+            );
             return Placed {
                 points: vec![[seed.0 as f32, seed.1 as f32]],
                 color,
@@ -296,9 +316,7 @@ impl Fitter<'_> {
             };
         };
         self.canvas.paint(&c.footprint, c.rgb);
-        let index = c
-            .palette_index
-            .unwrap_or_else(|| free_index(free_palette, c.rgb));
+        let index = c.palette_index.unwrap_or_else(|| free_palette.index(c.rgb));
         Placed {
             points: c.points,
             color: StrokeColor { index, rgb: c.rgb },
@@ -316,16 +334,16 @@ fn better<T>(a: Option<(Candidate, T)>, b: Option<(Candidate, T)>) -> Option<(Ca
     }
 }
 
-/// A plain painter on a white canvas.
+/// A plain painter on a canvas of the paper's colour.
 pub fn plain<'a>(
-    width_px: usize,
-    height_px: usize,
+    (width_px, height_px): (usize, usize),
+    paper: [u8; 3],
     reference: &'a Reference,
     palette: Option<&'a Palette>,
     stroke: StrokeParams,
 ) -> Result<Painter<'a>> {
     Ok(Painter::Plain {
-        canvas: Canvas::new(width_px, height_px)?,
+        canvas: Canvas::on_paper(width_px, height_px, paper)?,
         reference,
         palette,
         stroke,
@@ -401,7 +419,7 @@ mod tests {
             seed: s.seed,
             depth_bin: f.rules.hist.bin(0.5),
         };
-        f.place(at, &mut Vec::new())
+        f.place(at, &mut FreePalette::default())
     }
 
     #[test]

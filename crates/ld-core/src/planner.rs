@@ -20,19 +20,21 @@ use crate::orders::{StrokeKey, permutation};
 use crate::overdraw::cap_overdraw;
 use crate::painter::{self, Fitter, FrameRules, Painter, SeedPlace};
 use crate::painting_error::ErrorCanvas;
-use crate::palette::Palette;
+use crate::palette::{DrawerPen, Palette};
 use crate::params::{FirstPaintSummary, Order, OverdrawCap, RefineSummary, StrokeMethod};
-use crate::pens::{pen_widths_px, used_pens, width_index};
+use crate::pen_choice::{choose_pens, drawer_at_scale};
+use crate::pen_file::PenFile;
+use crate::pens::{pen_widths_px, set_pen_widths, used_pens, width_index};
 use crate::plan::{
     CanvasSize, FitSummary, PLAN_VERSION, Plan, PlanMeta, PlanParams, PredictionSummary, Stroke,
 };
 use crate::predictions::{Prediction, ordered_predictions};
 use crate::reference::Reference;
 use crate::refine::{RefineBudget, RefinedStroke, refine};
-use crate::render::{RgbImage, render_in_order, snapshot_counts};
+use crate::render::{RgbImage, render_on_paper, snapshot_counts};
 use crate::scene::Scene;
 use crate::seeds::{Seed, SlicParams, SlicWorkspace, seed_counts};
-use crate::strokes::{StrokeParams, free_index, make_stroke};
+use crate::strokes::{FreePalette, StrokeParams, make_stroke};
 use crate::variants::FitContext;
 
 /// A stage of planning, for progress reporting.
@@ -90,19 +92,30 @@ pub fn group_colors_in_frames(strokes: &[Stroke], order: &mut [usize]) {
     }
 }
 
-/// The fitted strokes in drawing order (`strokes`, drawn as `perm` orders `fitted`): a stroke
-/// the cell tour reversed gets its points reversed and their footprint with them, so that the
-/// painting is exactly what the plan's strokes render to.
+/// The fitted strokes in drawing order (`strokes`, drawn as `perm` orders `fitted`), moved
+/// (their footprints are the largest thing a plan keeps): a stroke the cell tour reversed gets
+/// its points reversed and their footprint with them, so that the painting is exactly what the
+/// plan's strokes render to.
 fn fitted_in_order(
-    fitted: &[RefinedStroke],
+    fitted: Vec<RefinedStroke>,
     perm: &[usize],
     strokes: &[Stroke],
     (w, h): (usize, usize),
 ) -> Vec<RefinedStroke> {
-    perm.iter()
+    let mut place = vec![0; fitted.len()];
+    for (k, &i) in perm.iter().enumerate() {
+        place[i] = k;
+    }
+    let mut ordered: Vec<(usize, RefinedStroke)> = fitted
+        .into_iter()
+        .enumerate()
+        .map(|(i, r)| (place[i], r))
+        .collect();
+    ordered.sort_unstable_by_key(|(k, _)| *k);
+    ordered
+        .into_iter()
         .zip(strokes)
-        .map(|(&i, s)| {
-            let mut r = fitted[i].clone();
+        .map(|((_, mut r), s)| {
             if r.points != s.points {
                 r.points.clone_from(&s.points);
                 r.footprint = Footprint::of(&r.points, s.width_px, w, h);
@@ -130,10 +143,21 @@ pub fn plan_scene(
             .unwrap_or_else(|panic| std::panic::resume_unwind(panic));
         (photo, seeded)
     });
-    let photo = photo?;
+    let (photo, mut seeded) = (photo?, seeded);
+    // Drawn with the user's pens, the strokes take the chosen pens' widths.
+    let params = &with_pen_widths(params, photo.palette.as_ref())?;
     let framed = frames_stage(scene, params, &seeded.seeds);
     let as_grown = painted_as_grown(params);
-    let mut grown = strokes_stage(scene, params, &photo, &seeded, &framed, as_grown, progress)?;
+    let superpixels = seeded.superpixels.take();
+    let mut grown = strokes_stage(
+        scene,
+        params,
+        &photo,
+        (&seeded, superpixels),
+        &framed,
+        as_grown,
+        progress,
+    )?;
     let mut finished = if as_grown {
         grown.into_finished()
     } else {
@@ -142,9 +166,9 @@ pub fn plan_scene(
         let ordered = order_stage(params, &grown.keys, canvas, layered);
         progress(Stage::Render, 0, 1);
         let mut strokes = ordered.strokes;
-        let refined = refine_stage(&grown, &ordered.perm, scene, params, &mut strokes);
+        let refined = refine_stage(&mut grown, &ordered.perm, scene, params, &mut strokes);
         let capped = overdraw_stage(params, canvas, strokes);
-        let rendered = render_stage(canvas, &capped.strokes)?;
+        let rendered = render_stage(params.paper_rgb(), canvas, &capped.strokes)?;
         Finished {
             strokes: capped.strokes,
             image: rendered.image,
@@ -159,9 +183,10 @@ pub fn plan_scene(
         s.index = i;
     }
     progress(Stage::Render, 1, 1);
+    let drawn_with = params.pens.as_ref().zip(photo.drawer.as_deref());
     Ok(plan_stage(
         scene,
-        params,
+        (params, drawn_with),
         &seeded,
         &framed,
         photo.palette,
@@ -169,15 +194,64 @@ pub fn plan_scene(
     ))
 }
 
-/// What the photo alone gives: the palette (with `k`) and the reference strokes sample.
+/// `params` with the widths of the pens of `palette` when it is a palette of the user's pens
+/// (the widths of the chosen pens, broad to fine; see [`crate::pens::set_pen_widths`]).
+fn with_pen_widths(params: &PlanParams, palette: Option<&Palette>) -> Result<PlanParams> {
+    let mut p = params.clone();
+    if let Some(palette) = palette.filter(|p| p.is_pens()) {
+        let widths: Vec<f32> = palette.pens().iter().map(|d| d.width_px).collect();
+        set_pen_widths(&mut p, &widths)?;
+    }
+    Ok(p)
+}
+
+/// What the photo alone gives: the palette (with `k`, or the user's pens) and the reference
+/// strokes sample.
 struct PhotoStage {
     palette: Option<Palette>,
     reference: Reference,
+    /// The user's pens at the plan's scale, in file order (plans drawn with them).
+    drawer: Option<Vec<DrawerPen>>,
 }
 
-/// The palette (k-means; fitted strokes get exactly k pens, plain ones keep the paper's
-/// palette) and the blurred reference.
+/// The palette and the blurred reference. The palette is k-means (fitted strokes get exactly
+/// k pens, plain ones keep the paper's palette), or the user's pens chosen for the photo.
 fn palette_stage(scene: &Scene, params: &PlanParams) -> Result<PhotoStage> {
+    let reference = || {
+        Reference::new(
+            &scene.image,
+            scene.width_px,
+            scene.height_px,
+            params.blur_sigma_px,
+            params.gradient_sigma_px,
+        )
+    };
+    if let Some(file) = &params.pens {
+        let canvas = (scene.width_px, scene.height_px);
+        let drawer = drawer_at_scale(file, canvas, params.paper_size_mm())?;
+        // Every pixel weighs the same.
+        let weights = None;
+        let chosen: Vec<DrawerPen> = choose_pens(
+            &scene.image,
+            weights,
+            &drawer,
+            params.k,
+            params.color_space,
+            params.paper_rgb(),
+        )
+        .into_iter()
+        .map(|i| drawer[i])
+        .collect();
+        return Ok(PhotoStage {
+            palette: Some(Palette::of_pens(
+                &chosen,
+                drawer.clone(),
+                params.color_space,
+            )),
+            reference: reference(),
+            drawer: Some(drawer),
+        });
+    }
     let palette = match params.k {
         Some(k) => {
             let p = Palette::kmeans(&scene.image, k, params.color_space, params.seed)?;
@@ -188,22 +262,20 @@ fn palette_stage(scene: &Scene, params: &PlanParams) -> Result<PhotoStage> {
         }
         None => None,
     };
-    let reference = Reference::new(
-        &scene.image,
-        scene.width_px,
-        scene.height_px,
-        params.blur_sigma_px,
-        params.gradient_sigma_px,
-    );
-    Ok(PhotoStage { palette, reference })
+    Ok(PhotoStage {
+        palette,
+        reference: reference(),
+        drawer: None,
+    })
 }
 
 /// The predictions in painting order, their seed counts and seeds.
 struct SeedStage {
     preds: Vec<Prediction>,
     counts: Vec<usize>,
-    /// The superpixels the seeds are the centroids of.
-    slic: SlicWorkspace,
+    /// The pixels of the superpixels the seeds are the centroids of (fitted strokes move
+    /// within them; plain strokes need none).
+    superpixels: Option<Superpixels>,
     /// Per prediction, its seeds.
     seeds: Vec<Vec<Seed>>,
 }
@@ -238,10 +310,13 @@ fn seeds_stage(
         seeds.push(slic.seeds(&lab, rank as u32, &p.pixels, k, slic_params));
         progress(Stage::Seeds, rank + 1, preds.len());
     }
+    // The workspace (three numbers a pixel) goes once the superpixels are collected.
+    let superpixels = (params.stroke_method == StrokeMethod::Fitted)
+        .then(|| Superpixels::collect(&slic, w * h, &counts));
     SeedStage {
         preds,
         counts,
-        slic,
+        superpixels,
         seeds,
     }
 }
@@ -292,7 +367,7 @@ struct StrokeStage<'a> {
     /// The strokes as refinement sees them (fitted strokes; empty for plain ones).
     fitted: Vec<RefinedStroke>,
     /// Free colours in order of first use (no palette).
-    free_palette: Vec<[u8; 3]>,
+    free_palette: FreePalette,
     /// Snapshots taken while growing (when the grown painting is the final one).
     snapshots: Vec<(usize, RgbImage)>,
 }
@@ -303,18 +378,18 @@ fn strokes_stage<'a>(
     scene: &'a Scene,
     params: &PlanParams,
     photo: &'a PhotoStage,
-    seeded: &SeedStage,
+    (seeded, superpixels): (&SeedStage, Option<Superpixels>),
     framed: &FrameStage,
     snapshots_as_grown: bool,
     progress: &mut dyn FnMut(Stage, usize, usize),
 ) -> Result<StrokeStage<'a>> {
     let n = params.n;
     let mut grown = StrokeStage {
-        painter: painter_for(scene, params, photo, seeded, framed.hist)?,
+        painter: painter_for(scene, params, photo, superpixels, framed.hist)?,
         strokes: Vec::with_capacity(n),
         keys: Vec::with_capacity(n),
         fitted: Vec::new(),
-        free_palette: Vec::new(),
+        free_palette: FreePalette::default(),
         snapshots: Vec::new(),
     };
     let shot_counts = snapshot_counts(n);
@@ -353,7 +428,7 @@ fn painter_for<'a>(
     scene: &'a Scene,
     params: &PlanParams,
     photo: &'a PhotoStage,
-    seeded: &SeedStage,
+    superpixels: Option<Superpixels>,
     hist: DepthHistogram,
 ) -> Result<Painter<'a>> {
     let (w, h) = (scene.width_px, scene.height_px);
@@ -365,17 +440,18 @@ fn painter_for<'a>(
         heading: None,
     };
     let palette = photo.palette.as_ref();
+    let paper = params.paper_rgb();
     Ok(match params.stroke_method {
-        StrokeMethod::Plain => painter::plain(w, h, &photo.reference, palette, sp)?,
+        StrokeMethod::Plain => painter::plain((w, h), paper, &photo.reference, palette, sp)?,
         StrokeMethod::Fitted => Painter::Fitted(Box::new(Fitter {
-            canvas: ErrorCanvas::white(&scene.image, w, h),
+            canvas: ErrorCanvas::on_paper(&scene.image, (w, h), paper),
             ctx: FitContext {
                 reference: &photo.reference,
                 palette,
                 stroke: sp,
                 pen: None,
             },
-            superpixels: Superpixels::collect(&seeded.slic, w * h, &seeded.counts),
+            superpixels: superpixels.unwrap_or_default(),
             rules: FrameRules {
                 depth: &scene.depth,
                 hist,
@@ -486,14 +562,14 @@ struct RefineStage {
     /// The palette refit to where its colours show, when it moved.
     refit_palette: Option<Palette>,
     /// Free colours in order of first use in the refined strokes (no palette).
-    free_palette: Vec<[u8; 3]>,
+    free_palette: FreePalette,
 }
 
 /// Refines the fitted strokes in their drawing order (`strokes`, drawn as `perm` orders the
 /// grown ones) and writes the result into `strokes` (the same strokes, in the same order);
 /// `None` for plain strokes and with refinement off.
 fn refine_stage(
-    grown: &StrokeStage,
+    grown: &mut StrokeStage,
     perm: &[usize],
     scene: &Scene,
     params: &PlanParams,
@@ -506,7 +582,8 @@ fn refine_stage(
         return None;
     }
     let canvas = (scene.width_px, scene.height_px);
-    let mut drawn = fitted_in_order(&grown.fitted, perm, strokes, canvas);
+    let fitted = std::mem::take(&mut grown.fitted);
+    let mut drawn = fitted_in_order(fitted, perm, strokes, canvas);
     let budget = RefineBudget {
         passes: params.refine_passes,
         time_cap: Duration::from_secs_f32(params.refine_seconds),
@@ -515,19 +592,17 @@ fn refine_stage(
     };
     let (summary, refit_palette) = refine(
         &f.ctx,
-        &scene.image,
+        (&scene.image, params.paper_rgb()),
         &f.superpixels,
         &f.rules,
         &mut drawn,
         budget,
     );
-    let mut free_palette = Vec::new();
+    let mut free_palette = FreePalette::default();
     for (s, r) in strokes.iter_mut().zip(&drawn) {
         s.points.clone_from(&r.points);
         s.rgb = r.rgb;
-        s.color = r
-            .palette_index
-            .unwrap_or_else(|| free_index(&mut free_palette, r.rgb));
+        s.color = r.palette_index.unwrap_or_else(|| free_palette.index(r.rgb));
     }
     Some(RefineStage {
         summary,
@@ -570,10 +645,10 @@ struct RenderStage {
 /// Renders the final strokes in their order. The painting is what the plan's strokes render
 /// to (a viewer of plan.mcap sees the same): the footprints refinement composes were measured
 /// before the tour reversed some strokes, which moves a few anti-aliased pixels.
-fn render_stage((w, h): (usize, usize), strokes: &[Stroke]) -> Result<RenderStage> {
+fn render_stage(paper: [u8; 3], canvas: (usize, usize), strokes: &[Stroke]) -> Result<RenderStage> {
     let identity: Vec<usize> = (0..strokes.len()).collect();
-    let (image, snapshots) =
-        render_in_order(w, h, strokes, &identity, &snapshot_counts(strokes.len()))?;
+    let shots = snapshot_counts(strokes.len());
+    let (image, snapshots) = render_on_paper(paper, canvas, strokes, &identity, &shots)?;
     Ok(RenderStage { image, snapshots })
 }
 
@@ -587,7 +662,7 @@ struct Finished {
     /// What refinement did (`None` when it did not run).
     refined: Option<RefineStage>,
     /// Free colours of the grown strokes in order of first use (no palette).
-    free_palette: Vec<[u8; 3]>,
+    free_palette: FreePalette,
     overdraw_cap: Option<OverdrawCap>,
 }
 
@@ -595,7 +670,7 @@ struct Finished {
 /// predictions, pens, what fitting and the cap did) and the painting.
 fn plan_stage(
     scene: &Scene,
-    params: &PlanParams,
+    (params, drawn_with): (&PlanParams, Option<(&PenFile, &[DrawerPen])>),
     seeded: &SeedStage,
     framed: &FrameStage,
     palette: Option<Palette>,
@@ -622,7 +697,15 @@ fn plan_stage(
         Some(r) => (Some(r.summary), r.refit_palette, r.free_palette),
         None => (None, None, finished.free_palette),
     };
-    let palette_colors = refit_palette.or(palette).map_or(free_palette, |p| p.colors);
+    let palette_colors = refit_palette
+        .or(palette)
+        .map_or_else(|| free_palette.into_colors(), |p| p.colors);
+    let pens = used_pens(
+        &finished.strokes,
+        &pen_widths_px(params),
+        &palette_colors,
+        drawn_with,
+    );
     let meta = PlanMeta {
         version: PLAN_VERSION,
         canvas: CanvasSize {
@@ -644,7 +727,7 @@ fn plan_stage(
             "meta": crate::wall_clock::without_wall_clock(&scene.meta),
         }),
         predictions,
-        pens: used_pens(&finished.strokes, &pen_widths_px(params)),
+        pens,
         fit: finished.first_paint.map(|first_paint| FitSummary {
             first_paint,
             refine,
