@@ -81,10 +81,13 @@ fn the_pens_the_photo_needs_are_chosen_and_paint_it_better_than_the_first_ones()
     // Without refinement (which may swap pens for others of the file) the palette is the
     // choice itself.
     for refine_passes in [0, 1] {
-        let p = plan(&scene, &PlanParams {
-            refine_passes,
-            ..with_pens(pens(), Some(4), 900)
-        });
+        let p = plan(
+            &scene,
+            &PlanParams {
+                refine_passes,
+                ..with_pens(pens(), Some(4), 900)
+            },
+        );
         let names: Vec<String> = p
             .plan
             .meta
