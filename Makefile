@@ -22,6 +22,10 @@ DEMO := out/demo
 # changes few. crates/ld-sched/cells/wide.toml is the 560 mm alternative. --sim: the physics
 # dry-run of the whole run (about a minute here), sim_drawing.png.
 DEMO_RUN := --group-colors --sim
+# `make demo PENS=pens/example.toml`: the demo with the pens of a pen file (4 of them chosen for
+# the photo, their colours and widths on their paper), as many strokes as cover the picture.
+PENS :=
+DEMO_PENS := $(if $(PENS),--pens $(PENS) -n auto,-n 2000)
 export LD_PYTHON := $(abspath $(PY))
 
 .PHONY: all demo test build native venv venv-test rust-test rust-lint py-test py-lint bench clean
@@ -65,7 +69,7 @@ demo: venv build
 	$(PY) py/scripts/demo_photo.py $(DEMO)/astronaut.png
 	@# The person model (250 KB, from PyPI) improves portraits; without it the classic backend runs.
 	-$(PY) -m ldcore.perception models fetch person
-	$(CLI) run $(DEMO)/astronaut.png -n 2000 -k 4 $(DEMO_RUN) -o $(DEMO)
+	$(CLI) run $(DEMO)/astronaut.png $(DEMO_PENS) -k 4 $(DEMO_RUN) -o $(DEMO)
 	@echo
 	@echo "scene:     $(DEMO)/scene.npz  (photo -> segments + depth, by the perception sidecar)"
 	@echo "painting:  $(DEMO)/painting.png"
