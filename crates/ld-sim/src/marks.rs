@@ -1,7 +1,10 @@
 //! The marks the simulated pen tip leaves on the paper: wherever the tip ball touches the
 //! canvas, the point under its centre (canvas frame, mm), joined into one polyline per touch,
 //! drawn in the colour and width of the stroke the arm is drawing then; and the simulated
-//! drawing rendered at canvas resolution and compared with the planned painting.
+//! drawing rendered at canvas resolution and compared with the planned painting. A plan drawn
+//! with the user's pens is marked as the pens mark real paper: on the paper's colour, each
+//! pen's tip as wide in mm as its `width_mm` on the cell's canvas (whatever paper the plan was
+//! fitted to), in the pen's colour.
 
 use ld_core::Plan;
 use ld_core::metrics::{mae, ssim};
@@ -135,9 +138,23 @@ fn px_of(map: &PxToMm, p_mm: [f64; 2]) -> [f32; 2] {
     ]
 }
 
-/// Renders `marks` at the plan's canvas resolution, each in its stroke's colour and width (a
-/// stray mark in the colour of that arm's previous mark, else black, 1 px), and compares them
-/// with the painting of `strokes` (the plan's strokes drawn in the window, in plan order).
+/// The width a stroke's pen marks the cell's canvas with, in the plan's canvas px at the
+/// cell's scale (`mm_per_px`): the pen's `width_mm` when the plan lists it for the stroke's
+/// colour and width (a plan drawn with the user's pens), else the stroke's own `width_px`.
+fn tip_width_px(plan: &Plan, stroke: &ld_core::Stroke, mm_per_px: f64) -> f32 {
+    plan.meta
+        .pens
+        .iter()
+        .find(|p| p.color == stroke.color && p.width_px == stroke.width_px)
+        .and_then(|p| p.width_mm)
+        .filter(|_| mm_per_px > 0.0)
+        .map_or(stroke.width_px, |mm| (mm / mm_per_px) as f32)
+}
+
+/// Renders `marks` at the plan's canvas resolution on the plan's paper colour, each in its
+/// stroke's colour and its pen's tip width ([`tip_width_px`]; a stray mark in the colour of
+/// that arm's previous mark, else black, 1 px), and compares them with the painting of
+/// `strokes` (the plan's strokes drawn in the window, in plan order, on the same paper).
 pub fn render_marks(
     plan: &Plan,
     placement: &Placement,
@@ -146,13 +163,14 @@ pub fn render_marks(
 ) -> Result<SimDrawing> {
     let (w, h) = (plan.meta.canvas.width_px, plan.meta.canvas.height_px);
     let map = placement.px_to_mm([w as f64, h as f64])?;
-    let mut canvas = Canvas::new(w, h)?;
+    let paper = plan.paper_rgb();
+    let mut canvas = Canvas::on_paper(w, h, paper)?;
     let mut last_style: ld_kin::PerArm<([u8; 3], f32)> =
         ld_kin::PerArm::new(([0; 3], 1.0), ([0; 3], 1.0));
     let mut pts: Vec<[f32; 2]> = Vec::new();
     for m in marks {
         let style = match m.stroke.and_then(|i| plan.strokes.get(i)) {
-            Some(s) => (s.rgb, s.width_px),
+            Some(s) => (s.rgb, tip_width_px(plan, s, map.scale_mm_per_px)),
             None => last_style[m.arm],
         };
         last_style[m.arm] = style;
@@ -160,7 +178,7 @@ pub fn render_marks(
         pts.extend(m.points_mm.iter().map(|&p| px_of(&map, p)));
         canvas.draw_points(&pts, style.1, style.0);
     }
-    let mut reference = Canvas::new(w, h)?;
+    let mut reference = Canvas::on_paper(w, h, paper)?;
     for &i in strokes {
         if let Some(s) = plan.strokes.get(i) {
             reference.draw(s);
@@ -174,4 +192,123 @@ pub fn render_marks(
         reference,
         similarity,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+
+    use super::*;
+    use ld_core::params::Pen;
+    use ld_core::pen_file::{PenFile, PenSpec};
+    use ld_core::plan::{CanvasSize, PLAN_VERSION, PlanMeta, Stroke};
+
+    const RED: [u8; 3] = [200, 20, 20];
+    const CREAM: [u8; 3] = [240, 230, 200];
+
+    /// A 64 × 64 px plan of one horizontal stroke 1 px wide, drawn with a pen of `width_mm`
+    /// on cream paper when given (and without pens, on white, otherwise).
+    fn plan(width_mm: Option<f64>) -> Plan {
+        let mut parameters = ld_core::PlanParams::default();
+        let mut pens = vec![];
+        if let Some(width_mm) = width_mm {
+            parameters.pens = Some(PenFile {
+                paper: Some(CREAM),
+                pen: vec![PenSpec {
+                    name: "red".into(),
+                    color: RED,
+                    width_mm,
+                    kind: None,
+                }],
+            });
+            pens.push(Pen {
+                color: 0,
+                width_px: 1.0,
+                name: Some("red".into()),
+                rgb: Some(RED),
+                width_mm: Some(width_mm),
+            });
+        }
+        Plan {
+            meta: PlanMeta {
+                version: PLAN_VERSION,
+                canvas: CanvasSize {
+                    width_px: 64,
+                    height_px: 64,
+                },
+                palette: vec![RED],
+                n: 1,
+                k: Some(1),
+                seed: 0,
+                order: ld_core::Order::Layered,
+                parameters,
+                scene: serde_json::json!({}),
+                predictions: vec![],
+                pens,
+                fit: None,
+                overdraw_cap: None,
+            },
+            strokes: vec![Stroke {
+                index: 0,
+                points: vec![[8.0, 32.0], [56.0, 32.0]],
+                width_px: 1.0,
+                color: 0,
+                rgb: RED,
+                segment: 0,
+                frame: 0,
+                depth_bin: 0,
+            }],
+        }
+    }
+
+    /// The simulated drawing of a touch along the stroke's line, and the canvas mm per px.
+    fn drawn(plan: &Plan) -> (SimDrawing, f64) {
+        let placement = Placement::default_cell().unwrap();
+        let map = placement.px_to_mm([64.0, 64.0]).unwrap();
+        let points_mm = (8..=56)
+            .map(|x| map.canvas_mm_from_px([f64::from(x), 32.0]))
+            .collect();
+        let mark = Mark {
+            arm: Side::Left,
+            stroke: Some(0),
+            start_s: 0.0,
+            end_s: 1.0,
+            points_mm,
+        };
+        let drawing = render_marks(plan, &placement, &[mark], &[0]).unwrap();
+        (drawing, map.scale_mm_per_px)
+    }
+
+    /// How many px of column 32 are inked (darker than the paper in green).
+    fn inked_rows(image: &RgbImage, paper: [u8; 3]) -> usize {
+        (0..image.height_px)
+            .filter(|&y| {
+                let i = (y * image.width_px + 32) * 3;
+                u16::from(image.data[i + 1]) + 40 < u16::from(paper[1])
+            })
+            .count()
+    }
+
+    #[test]
+    fn a_pen_marks_the_paper_as_wide_as_its_tip_on_the_paper_colour() {
+        let width_mm = 12.0;
+        let p = plan(Some(width_mm));
+        let (drawing, mm_per_px) = drawn(&p);
+        let want_px = width_mm / mm_per_px;
+        let got_px = inked_rows(&drawing.image, CREAM) as f64;
+        assert!(
+            (got_px - want_px).abs() <= 1.5,
+            "{got_px} px inked, the tip is {want_px:.2} px"
+        );
+        let corner = &drawing.image.data[0..3];
+        assert_eq!(corner, CREAM, "the paper's colour");
+        assert_eq!(&drawing.reference.data[0..3], CREAM);
+    }
+
+    #[test]
+    fn without_pens_a_mark_is_the_strokes_width_on_white() {
+        let (drawing, _) = drawn(&plan(None));
+        assert!(inked_rows(&drawing.image, [255; 3]) <= 2);
+        assert_eq!(&drawing.image.data[0..3], &[255, 255, 255]);
+    }
 }
