@@ -491,8 +491,10 @@ impl Schedule {
 
     /// Both arms' programs in parts, as `ld-cli run` writes them to `scripts/`: a dict with
     /// `files`, `{file name: program text}` (`left.001.script`, ..., then the right arm's),
-    /// and `manifest`, what `scripts.json` holds (run id, plan hash, coordinator, per arm TCP,
-    /// payload, windows and the parts with their moves, sync range, bytes and FNV-1a 64).
+    /// and `manifest`, what `scripts.json` holds (format, handshake protocol, run id, plan
+    /// hash, coordinator, per arm TCP, payload, windows and the parts with their moves, sync
+    /// range, entry count, count at the end, `start_q` (the joints the part's position check
+    /// expects), bytes and FNV-1a 64).
     /// `max_moves_per_part` (default and most 2000, at least 20) bounds each part's motion
     /// statements; `sync` and `run_id` as for `urscript`. Raises `ScheduleParameterError` for
     /// a size out of range and `ScheduleError` (`reason == "part too long"`) if an arm moves

@@ -169,7 +169,7 @@ fn run_writes_everything_and_reruns_its_plan() {
             let stats = urscript_check::check(&text).unwrap_or_else(|e| panic!("{name}: {e}"));
             assert!(stats.motions <= 100, "{name}: {} moves", stats.motions);
             let last = k + 1 == parts.len();
-            assert_eq!(text.contains("socket_send_line(\"bye\""), last, "{name}");
+            assert_eq!(text.contains("  ld_send(\"bye\")"), last, "{name}");
         }
     }
     // again into the same folder in one part each: no part of the run before is left
@@ -269,7 +269,7 @@ fn one_arm_draws_everything_when_asked() {
         // no open-loop waits but the gripper's (the schedule holds the arm in the slot)
         assert!(
             text.lines()
-                .filter(|l| l.contains("sleep("))
+                .filter(|l| l.starts_with("  sleep("))
                 .all(|l| l.starts_with("  sleep(0.5)  # the gripper ")),
             "{side}: an open-loop wait"
         );

@@ -19,6 +19,8 @@ pub(crate) const BUILTINS: &[&str] = &[
     "movej",
     "movep",
     "get_inverse_kin",
+    "get_actual_joint_positions",
+    "norm",
     "set_tcp",
     "set_payload",
     "set_tool_digital_out",

@@ -24,13 +24,24 @@
 //! windows are done and, if it needs more of the other arm's than it knows of, waits until
 //! the coordinator says the other arm has done them. The scheduled waits need no `sleep`.
 //!
-//! Each program first says `hello <arm> <run id> <plan hash>` and stops with a popup unless
-//! the coordinator answers `(0)`: both programs of one run carry the same [`RunId`] (random,
-//! chosen when the scripts are written) and the same plan hash (FNV-1a 64 of both arms'
-//! motion text, [`programs`]), so a stale or swapped script is refused. A thread of each
-//! program (`ld_link`) then sends a heartbeat (`beat`) at least every 0.5 s and reads the
-//! coordinator's answers; an answer `(-1)` is the coordinator's latched fault, and the program
-//! stops with a popup at its next sync point. The program ends with `bye`.
+//! The handshake, protocol 2 ([`HANDSHAKE_PROTOCOL`]; the coordinator's side is
+//! `ldcore.sync`): each program opens two connections to the coordinator. On the main
+//! program's, the *sync channel* (`"ld"`), it first says `hello <arm> <run id> <plan hash>
+//! <part> <entry>` (the part's number and the arm's count of finished windows it starts
+//! from) and stops with a popup unless the coordinator answers `(0)`: both programs of one
+//! run carry the same [`RunId`] (random, chosen when the scripts are written) and the same
+//! plan hash (FNV-1a 64 of both arms' motion text, [`programs`]), so a stale or swapped
+//! script is refused. Then it checks that the arm stands where the part starts (every joint
+//! within [`START_TOLERANCE_RAD`], `ld_at`, else a popup naming the part and the joint, and
+//! halt), reports at its sync points (`<arm> <done> <need>`, no answer) and ends with
+//! `part <arm> <n> <done>` or `bye`; every send is checked (a failed one halts). The
+//! `ld_link` thread opens the *link channel* (`"ld_link"`), says `link <arm> <run id>
+//! <part>` (answered `(0)`), then sends `beat` every [`BEAT_S`] (every [`BEAT_WAITING_S`]
+//! while the program waits at a sync point), each answered `(n)`: the other arm's count of
+//! finished windows, or `(-1)` for the coordinator's latched fault, on which the program
+//! stops with a popup at its next sync point. No answer for [`LINK_TIMEOUT_S`] (reads time
+//! out or fail) halts the program with a popup. The main program never uses the link
+//! channel while the thread runs, the thread never the sync channel.
 //!
 //! The modules: `ids` (the coordinator's address, the run id, the plan hash), `body` (the
 //! statement builder: each arm's program body from its timeline), `straight` (straight runs
@@ -52,7 +63,10 @@ mod text;
 
 pub use ids::{RunId, SyncTarget, fnv1a64};
 pub use parts::{
-    ArmParts, MAX_MOVES_PER_PART, MIN_MOVES_PER_PART, Part, ScriptParts, check_max_moves,
-    program_parts, program_parts_max,
+    ArmParts, MAX_MOVES_PER_PART, MIN_MOVES_PER_PART, Part, SCRIPTS_FORMAT, ScriptParts,
+    check_max_moves, program_parts, program_parts_max,
 };
-pub use text::{program, programs};
+pub use text::{
+    BEAT_S, BEAT_WAITING_S, HANDSHAKE_PROTOCOL, LINK_TIMEOUT_S, START_TOLERANCE_RAD, program,
+    programs,
+};

@@ -5,7 +5,7 @@
 
 use std::fmt::Write as _;
 
-use ld_kin::{PerArm, Placement, Pose, Side, check};
+use ld_kin::{Joints, PerArm, Placement, Pose, Side, check};
 
 use crate::error::{Result, SchedError};
 use crate::program::{ProgramParams, payload_cog_m};
@@ -13,7 +13,10 @@ use crate::timeline::Timeline;
 
 use super::body::{Body, Cut, joints_str, payload_line, pose_str, program_bodies};
 use super::ids::{RunId, SyncTarget, fnv1a64, plan_hash};
-use super::text::{PartOf, line, wrap};
+use super::text::{HANDSHAKE_PROTOCOL, PartOf, line, wrap};
+
+/// The manifest's `format`.
+pub const SCRIPTS_FORMAT: &str = "layered-depth scripts 2";
 
 /// The most motion statements (`movel`, `movej`, `movep`) one program part may hold: UR users
 /// report programs failing to load or stream well above a few thousand targets.
@@ -35,7 +38,7 @@ pub fn check_max_moves(max_moves: usize) -> Result<usize> {
 }
 
 /// One part of an arm's program, a complete URScript program of its own.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Part {
     /// 1-based part number.
     pub number: usize,
@@ -47,8 +50,12 @@ pub struct Part {
     pub moves: usize,
     /// The first and last sync point (`ld_sync(window, ..)`) it reaches, if any.
     pub syncs: Option<(usize, usize)>,
+    /// The arm's count of finished windows when it starts (its hello's entry, `LD_ENTRY`).
+    pub entry: usize,
     /// The arm's count of finished windows when it ends.
     pub done_at_end: usize,
+    /// The joints it expects the arm at when it starts (its position check, `ld_at`).
+    pub start_q: Joints,
     /// FNV-1a 64 of the text's bytes, 16 hex digits.
     pub fnv1a64: String,
 }
@@ -80,10 +87,12 @@ pub struct ScriptParts {
 }
 
 impl ScriptParts {
-    /// The manifest, `scripts.json`: run id, plan hash, the coordinator's address, and per
-    /// arm the TCP, the payload (mass without and with a pen, centre of gravity in the flange
-    /// frame, as the scripts set it) and the ordered parts with their file name, moves,
-    /// sync range, byte size and FNV-1a 64.
+    /// The manifest, `scripts.json`: its format, the handshake protocol, run id, plan hash,
+    /// the coordinator's address, and per arm the TCP, the payload (mass without and with a
+    /// pen, centre of gravity in the flange frame, as the scripts set it) and the ordered
+    /// parts with their file name, moves, sync range, entry count (the arm's finished windows
+    /// when the part starts), count at its end, the joints it starts at (`start_q`, rad: its
+    /// position check), byte size and FNV-1a 64.
     pub fn manifest(&self) -> serde_json::Value {
         let arm = |a: &ArmParts| {
             let parts: Vec<serde_json::Value> = a
@@ -96,7 +105,9 @@ impl ScriptParts {
                         "moves": p.moves,
                         "first_sync": p.syncs.map(|s| s.0),
                         "last_sync": p.syncs.map(|s| s.1),
+                        "entry": p.entry,
                         "done_at_end": p.done_at_end,
+                        "start_q": p.start_q,
                         "bytes": p.text.len(),
                         "fnv1a64": p.fnv1a64,
                     })
@@ -117,7 +128,8 @@ impl ScriptParts {
             })
         };
         serde_json::json!({
-            "format": "layered-depth scripts 1",
+            "format": SCRIPTS_FORMAT,
+            "protocol": HANDSHAKE_PROTOCOL,
             "run_id": self.run_id.to_string(),
             "plan_hash": self.plan_hash,
             "sync": self.sync.to_string(),
@@ -133,10 +145,11 @@ impl ScriptParts {
 /// [`MAX_MOVES_PER_PART`] moves each, `left.001.script`, `left.002.script`, ...
 ///
 /// An arm whose program fits in one part gets exactly its [`programs`] text. Otherwise every
-/// part is a complete program carrying the run id, the plan hash and its part number; it
-/// sets the TCP and the gripper itself, starts (after the first) with a `movej` to where the
-/// part before ended, and ends with `part <arm> <n> <done>` instead of `bye` (the last sends
-/// `bye`). Parts end where the arm is at rest: between segments (pen up) where they can, at
+/// part is a complete program carrying the run id, the plan hash, its part number and entry
+/// count; it checks that the arm stands where the part before ended, sets the TCP and the
+/// gripper itself, starts (after the first) with a `movej` to where the part before ended (a
+/// move of at most the position check's tolerance), and ends with `part <arm> <n> <done>`
+/// instead of `bye` (the last sends `bye`). Parts end where the arm is at rest: between segments (pen up) where they can, at
 /// a sync point inside a segment (its move stopped) only if one segment alone has too many
 /// moves. Each arm has as many parts as it needs.
 ///
@@ -207,7 +220,15 @@ pub(super) fn program_parts_with(
             }
             text_body.push_str(slice);
             let done = to.map_or(body.done, |c| c.done);
-            let part = (of > 1).then_some(PartOf { n, of, done });
+            let entry = from.map_or(0, |c| c.done);
+            let start_q = from.map_or(arm.q0, |c| c.q);
+            let part = PartOf {
+                n,
+                of,
+                entry,
+                done,
+                start_q,
+            };
             let text = wrap(arm, side, &text_body, sync, run_id, &hash, part);
             let syncs = sync_range(slice);
             let file = format!("{}.{n:03}.script", side.name());
@@ -218,7 +239,9 @@ pub(super) fn program_parts_with(
                 text,
                 moves,
                 syncs,
+                entry,
                 done_at_end: done,
+                start_q,
             });
             from = to;
         }

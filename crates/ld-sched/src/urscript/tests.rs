@@ -58,28 +58,75 @@ fn both_programs_carry_one_run_id_and_plan_hash() {
         assert_eq!(var(text, "LD_PLAN_HASH"), Some(hash));
         assert_eq!(var(text, "LD_SYNC_HOST"), Some("192.168.1.100"));
         assert_eq!(var(text, "LD_SYNC_PORT"), Some("30100"));
-        // the hello comes before any motion, the thread is started after it
-        let hello = text.find("str_cat(\"hello \"").unwrap_or(usize::MAX);
+        // the hello, then the position check, then the link thread started and linked,
+        // all before any motion
+        let hello = text
+            .find("  ld_send(str_cat(\"hello \"")
+            .unwrap_or(usize::MAX);
+        let at = text.find("\n  ld_at([").unwrap_or(usize::MAX);
         let link = text.find("ld_link_thread = run ld_link()").unwrap_or(0);
+        let linked = text.find("  while not ld_linked:").unwrap_or(0);
         let first_move = text.find("  movej(").unwrap_or(0);
-        assert!(hello < link && link < first_move, "{side}");
-        // the end: the heartbeat stopped, bye, the socket closed
-        let tail: Vec<&str> = text.lines().rev().take(4).collect();
+        assert!(
+            hello < at && at < link && link < linked && linked < first_move,
+            "{side}"
+        );
+        assert!(text.contains("to_str(LD_PART), str_cat(\" \", to_str(LD_ENTRY))"));
+        assert_eq!(var(text, "LD_PART"), Some("1"));
+        assert_eq!(var(text, "LD_ENTRY"), Some("0"));
+        assert_eq!(var(text, "LD_PROTOCOL"), Some("2"));
+        // the end: bye, the link thread stopped, both connections closed
+        let tail: Vec<&str> = text.lines().rev().take(5).collect();
         assert_eq!(
             tail,
             [
                 "end",
                 "  socket_close(\"ld\")",
-                "  socket_send_line(\"bye\", \"ld\")",
+                "  socket_close(\"ld_link\")",
                 "  kill ld_link_thread",
+                "  ld_send(\"bye\")",
             ]
         );
         // a fault answer (-1) latches, and every sync point halts on it
         assert!(text.contains("        if r[1] < 0:\n          ld_fault = True"));
-        // the link thread gives up its time slice on every pass
+        // the link thread: its own connection, every beat answered or counted against the
+        // 2 s watchdog, its time slice given up on every pass
         let link = text.split("  thread ld_link():").nth(1).unwrap_or_default();
         let link = link.split("\n  end\n").next().unwrap_or_default();
-        assert!(link.contains("\n      sync()"), "{link}");
+        for needle in [
+            "socket_open(LD_SYNC_HOST, LD_SYNC_PORT, \"ld_link\")",
+            "      if not socket_send_line(\"beat\", \"ld_link\"):",
+            "      r = socket_read_ascii_float(1, \"ld_link\", 0.5)",
+            "          sleep(0.05)",
+            "          sleep(0.5)",
+            "        quiet = quiet + 0.5\n        if quiet >= 2:",
+            "no answer from the handshake coordinator for 2 s",
+            "\n        sync()",
+        ] {
+            assert!(link.contains(needle), "{needle:?} not in {link}");
+        }
+        assert!(
+            !link.contains("\"ld\")"),
+            "the thread uses the sync channel"
+        );
+        let main_lines = text.split("  thread ld_link():").collect::<Vec<_>>();
+        let after = main_lines
+            .get(1)
+            .map_or("", |t| t.split_once("\n  end\n").map_or("", |x| x.1));
+        let before_kill = after
+            .split("  kill ld_link_thread")
+            .next()
+            .unwrap_or_default();
+        assert!(
+            !before_kill.contains("ld_link\""),
+            "the main program uses the link channel while the thread runs"
+        );
+        // every send on the sync channel is checked
+        assert_eq!(
+            text.matches("socket_send_line(").count(),
+            text.matches("if not socket_send_line(").count(),
+            "{side}"
+        );
         assert!(text.contains("    while ld_fault or ld_other < need:\n      if ld_fault:"));
         // the only open-loop waits are the gripper's, each right after it is switched
         // (and the payload set), as long as the schedule holds the arm in the slot
@@ -88,7 +135,7 @@ fn both_programs_carry_one_run_id_and_plan_hash() {
         for (k, l) in lines
             .iter()
             .enumerate()
-            .filter(|(_, l)| l.contains("sleep("))
+            .filter(|(_, l)| l.starts_with("  sleep("))
         {
             assert!(
                 l.starts_with(&format!("  sleep({GRIP_S})  # the gripper")),
@@ -192,7 +239,10 @@ fn blocks_balance() {
             assert!(depth >= 0, "{side}: unbalanced at {line:?}");
         }
         assert_eq!(depth, 0, "{side}");
-        assert_eq!(defs, 3, "the program, ld_halt and ld_sync");
+        assert_eq!(
+            defs, 6,
+            "the program, ld_halt, ld_send, ld_sync, ld_joint_at and ld_at"
+        );
     }
 }
 
@@ -220,7 +270,14 @@ pub(super) fn blend(stmt: &str) -> Option<f64> {
 #[test]
 fn the_scripts_pass_the_grammar_check() {
     let p = both(&SyncTarget::default(), ID);
-    let own = ["ld_halt", "ld_sync", "ld_link"];
+    let own = [
+        "ld_halt",
+        "ld_send",
+        "ld_sync",
+        "ld_link",
+        "ld_joint_at",
+        "ld_at",
+    ];
     for side in Side::BOTH {
         let stats = check::check(&p[side]).unwrap_or_else(|e| panic!("{side}: {e}"));
         assert!(stats.movel > 0 && stats.movej > 0, "{side}: {stats:?}");

@@ -3,7 +3,7 @@
 
 use ld_kin::{JOINTS, Side};
 
-use super::body::{Program, pose_str};
+use super::body::{Program, joints_str, pose_str};
 use super::check;
 use super::parts::program_parts_with;
 use super::tests::{ID, blend, motions, scheduled, sync_lines, target, var};
@@ -177,16 +177,16 @@ fn parts_hold_at_most_the_limit_and_continue_where_the_last_ended() {
             assert!(text.contains("to_str(LD_PART)"), "the hello names the part");
             assert_eq!(part.fnv1a64, fnv1a64(text.as_bytes()));
             let last = n == parts.len();
-            let end_line = format!(
-                "  socket_send_line(\"part {side} {n} {}\", \"ld\")",
-                part.done_at_end
-            );
+            let end_line = format!("  ld_send(\"part {side} {n} {}\")", part.done_at_end);
             assert_eq!(text.contains(&end_line), !last, "{side} {n}");
-            assert_eq!(
-                text.contains("socket_send_line(\"bye\""),
-                last,
-                "{side} {n}"
-            );
+            assert_eq!(text.contains("  ld_send(\"bye\")"), last, "{side} {n}");
+            // the hello's entry: the count the part before ended with; the position check
+            // at where it ended
+            let entry = before.map_or(0, |b| b.done_at_end);
+            assert_eq!(part.entry, entry, "{side} {n}");
+            assert_eq!(var(text, "LD_ENTRY"), Some(entry.to_string().as_str()));
+            let at = format!("  ld_at({})", joints_str(&part.start_q));
+            assert!(text.contains(&at), "{side} {n}: no {at}");
             let mut m = motions(text);
             if let Some(prev) = before {
                 // a part after the first goes first to where the one before stopped
@@ -405,4 +405,129 @@ fn moves_on_a_bigger_plan() {
         );
         assert!(moves.iter().all(|&m| m <= MAX_MOVES_PER_PART));
     }
+}
+
+/// What the position check of a part's text does with the arm's actual joints `actual`: the
+/// popup's joint name if it halts, `None` if the part goes on. A small interpreter of the
+/// generated `ld_at` / `ld_joint_at` (the forms the writer emits), reading their tolerance,
+/// their joints and the `ld_at(...)` call of the part's start from the text itself.
+fn position_check_of(text: &str, actual: &[f64; JOINTS]) -> Result<Option<String>, String> {
+    let block = |head: &str| -> Result<Vec<&str>, String> {
+        let rest = text.split(head).nth(1).ok_or(format!("no {head:?}"))?;
+        Ok(rest
+            .split("\n  end\n")
+            .next()
+            .unwrap_or_default()
+            .lines()
+            .map(str::trim)
+            .filter(|l| !l.is_empty())
+            .collect())
+    };
+    let joint_at = block("  def ld_joint_at(joint, actual, want):\n")?;
+    let tol: f64 = joint_at
+        .first()
+        .and_then(|l| l.strip_prefix("if norm(actual - want) > "))
+        .and_then(|l| l.strip_suffix(':'))
+        .and_then(|t| t.parse().ok())
+        .ok_or(format!("no tolerance test in {joint_at:?}"))?;
+    let halt = joint_at.get(1).copied().unwrap_or_default();
+    if !(halt.starts_with("ld_halt(str_cat(LD_ARM, str_cat(\" part \", str_cat(to_str(LD_PART)")
+        && halt.contains("str_cat(joint,"))
+    {
+        return Err(format!(
+            "the popup does not name the part and the joint: {halt}"
+        ));
+    }
+    let at = block("  def ld_at(q):\n")?;
+    if at.first() != Some(&"local actual = get_actual_joint_positions()") {
+        return Err(format!("ld_at does not read the actual joints: {at:?}"));
+    }
+    let want = text
+        .lines()
+        .find_map(|l| l.strip_prefix("  ld_at("))
+        .map(|l| target(l.split(')').next().unwrap_or_default()))
+        .ok_or("no ld_at call")?;
+    for l in &at[1..] {
+        let args = l
+            .strip_prefix("ld_joint_at(\"")
+            .and_then(|a| a.strip_suffix(')'))
+            .ok_or(format!("not a joint check: {l}"))?;
+        let (name, rest) = args.split_once("\", ").ok_or(format!("no name: {l}"))?;
+        let idx = |prefix: &str, s: &str| -> Option<usize> {
+            s.trim()
+                .strip_prefix(prefix)?
+                .strip_suffix(']')?
+                .parse()
+                .ok()
+        };
+        let (a, w) = rest.split_once(',').ok_or(format!("no joints: {l}"))?;
+        let (Some(ja), Some(jw)) = (idx("actual[", a), idx("q[", w)) else {
+            return Err(format!("bad joints: {l}"));
+        };
+        if ja != jw || ja >= JOINTS {
+            return Err(format!("compares joint {ja} with {jw}: {l}"));
+        }
+        if (actual[ja] - want[jw]).abs() > tol {
+            return Ok(Some(name.to_owned()));
+        }
+    }
+    Ok(None)
+}
+
+#[test]
+fn a_part_that_starts_away_from_its_expected_joints_halts() {
+    let (pl, tl) = (placement(), &scheduled().schedule.timeline);
+    let split = program_parts_with(pl, tl, &SyncTarget::default(), ID, 150);
+    let m = split.manifest();
+    for side in Side::BOTH {
+        let parts = &split.arms[side].parts;
+        assert!(parts.len() > 1, "{side}");
+        for (k, part) in parts.iter().enumerate() {
+            let text = &part.text;
+            let q = part.start_q;
+            let listed: Vec<f64> = m[side.name()]["parts"][k]["start_q"]
+                .as_array()
+                .map(|a| a.iter().filter_map(serde_json::Value::as_f64).collect())
+                .unwrap_or_default();
+            assert_eq!(listed, q.to_vec(), "{side} {}: scripts.json", part.number);
+            assert_eq!(
+                position_check_of(text, &q),
+                Ok(None),
+                "{side} {}",
+                part.number
+            );
+            for (j, name) in [(0, "1 (base)"), (2, "3 (elbow)"), (5, "6 (wrist 3)")] {
+                let mut off = q;
+                off[j] += 0.009;
+                assert_eq!(position_check_of(text, &off), Ok(None), "{side}: 9 mrad");
+                off[j] = q[j] - 0.011;
+                assert_eq!(
+                    position_check_of(text, &off),
+                    Ok(Some(name.to_owned())),
+                    "{side} {}: joint {j} 11 mrad off",
+                    part.number
+                );
+            }
+            // nothing moves before the check
+            let check = text.find("\n  ld_at([").unwrap_or(usize::MAX);
+            let first_move = text.find("\n  movej(").unwrap_or(0);
+            assert!(check < first_move, "{side} {}", part.number);
+        }
+    }
+    // the interpreter sees a broken check
+    let text = &split.arms.left.parts[1].text;
+    let looser = text.replacen(
+        "norm(actual - want) > 0.01:",
+        "norm(actual - want) > 0.1:",
+        1,
+    );
+    let mut off = split.arms.left.parts[1].start_q;
+    off[1] += 0.05;
+    assert_eq!(
+        position_check_of(text, &off),
+        Ok(Some("2 (shoulder)".into()))
+    );
+    assert_eq!(position_check_of(&looser, &off), Ok(None));
+    let swapped = text.replacen("actual[1], q[1]", "actual[1], q[2]", 1);
+    assert!(position_check_of(&swapped, &off).is_err());
 }
