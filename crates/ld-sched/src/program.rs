@@ -10,9 +10,11 @@
 //!   frame (DH frame 0, the pen tip as TCP), the polyline simplified to
 //!   [`ProgramParams::tolerance_mm`] (Douglas–Peucker), so a straight descent or lift is one
 //!   move. Each waypoint has its own blend radius, never more than 0.45 of its shorter
-//!   neighbouring segment, and none at the step's end.
+//!   neighbouring segment, and none at the step's end; each pose carries the planned joints
+//!   there (`q`).
 //! - A pick closes the gripper and a place opens it, each followed by a wait
-//!   ([`Step::Grip`]), and the payload is set to match ([`Step::Payload`]).
+//!   ([`Step::Grip`]), and the payload is set to match ([`Step::Payload`]: mass and centre of
+//!   gravity, the rule the URScript export uses too).
 //! - The handshake's sync points ([`crate::handshake`]) become [`Step::Done`] ("this arm has
 //!   finished `windows` windows": only where the other arm waits for that count) and
 //!   [`Step::Wait`] ("go on once the other arm has finished `need`"). Motions are cut at
@@ -107,6 +109,10 @@ pub enum Step {
     Movel {
         /// Pen-tip poses, the start left out.
         poses: Vec<UrPose>,
+        /// The planned joints (rad) at each pose: where the arm is when it stands there (the
+        /// verified trajectory's state; what a recovery retraces and a position check
+        /// compares with).
+        q: Vec<Joints>,
         /// Blend radius at each pose (m; 0 at the last).
         blend_m: Vec<f64>,
         /// Pen-tip speed (m/s).
@@ -139,6 +145,9 @@ pub enum Step {
     Payload {
         /// Mass (kg).
         mass_kg: f64,
+        /// Centre of gravity in the tool flange frame (m): [`payload_cog_m`], the one rule of
+        /// the executor's programs and the URScript export.
+        cog_m: [f64; 3],
     },
     /// The arm has finished `windows` windows (the other arm waits for this count).
     Done {
@@ -264,6 +273,8 @@ struct Builder<'a> {
     dh0_from_root: Pose,
     steps: Vec<Step>,
     last_need: usize,
+    /// The payload's centre of gravity ([`payload_cog_m`] of the TCP).
+    cog_m: [f64; 3],
 }
 
 impl Builder<'_> {
@@ -337,6 +348,7 @@ impl Builder<'_> {
             .collect();
         let keep = simplify(&pts, self.params.tolerance_mm * 1e-3);
         let kept: Vec<UrPose> = keep.iter().map(|&k| poses[k]).collect();
+        let kept_q: Vec<Joints> = keep[1..].iter().map(|&k| samples[k].q).collect();
         let len = |i: usize| -> f64 {
             (0..3)
                 .map(|c| (kept[i + 1][c] - kept[i][c]).powi(2))
@@ -354,6 +366,7 @@ impl Builder<'_> {
             .collect();
         self.steps.push(Step::Movel {
             poses: kept[1..].to_vec(),
+            q: kept_q,
             blend_m,
             speed_m_s: limits.tip_speed_m_s(phase),
             accel_m_s2: self.params.linear_accel_m_s2,
@@ -412,6 +425,7 @@ impl Builder<'_> {
         });
         self.steps.push(Step::Payload {
             mass_kg: self.params.payload_kg(close),
+            cog_m: self.cog_m,
         });
     }
 }
@@ -428,6 +442,8 @@ pub fn arm_program(
     let arm: &ArmTimeline = timeline.arm(side);
     let pa = placement.arm(side);
     let geometry = pa.model.geometry();
+    let tcp = geometry.dh6_from_tool0 * pa.tool0_from_tip;
+    let cog_m = payload_cog_m(&tcp);
     let mut b = Builder {
         params,
         placement,
@@ -435,8 +451,10 @@ pub fn arm_program(
         dh0_from_root: geometry.root_from_dh0.inverse(),
         steps: vec![Step::Payload {
             mass_kg: params.payload_kg(false),
+            cog_m,
         }],
         last_need: 0,
+        cog_m,
     };
     let mut next = 0;
     for (si, seg) in arm.segments.iter().enumerate() {
@@ -462,7 +480,6 @@ pub fn arm_program(
     for p in &points[next..] {
         b.sync(p, arm.end_s());
     }
-    let tcp = geometry.dh6_from_tool0 * pa.tool0_from_tip;
     let start_pose = ur_pose(&b.tip_pose(&arm.q0));
     ArmProgram {
         side: side.name(),
@@ -632,5 +649,46 @@ mod tests {
             "{} mm off the planned path",
             worst_m * 1e3
         );
+    }
+
+    #[test]
+    fn every_pose_carries_its_joints_and_every_payload_the_one_centre_of_gravity() {
+        let (plan, placement) = (testing::plan(), testing::placement());
+        let mut params = crate::RunParams::for_placement(placement);
+        params.single_arm = false;
+        let run = crate::run(plan, placement, &params).expect("run");
+        for side in Side::BOTH {
+            let prog = arm_program(placement, &run.schedule.timeline, side, &Default::default());
+            let pa = placement.arm(side);
+            let geometry = pa.model.geometry();
+            let dh0_from_root = geometry.root_from_dh0.inverse();
+            let cog = payload_cog_m(&(geometry.dh6_from_tool0 * pa.tool0_from_tip));
+            let (mut poses_seen, mut payloads) = (0, 0);
+            for step in &prog.steps {
+                match step {
+                    Step::Movel { poses, q, .. } => {
+                        assert_eq!(poses.len(), q.len(), "{side}");
+                        for (p, q) in poses.iter().zip(q) {
+                            let tip = ur_pose(
+                                &(dh0_from_root * pa.model.tool0_pose_chain(q) * pa.tool0_from_tip),
+                            );
+                            let d = (0..3).map(|k| (tip[k] - p[k]).powi(2)).sum::<f64>().sqrt();
+                            assert!(d < 1e-9, "{side}: {d} m between a pose and its joints");
+                            poses_seen += 1;
+                        }
+                    }
+                    Step::Payload { cog_m, .. } => {
+                        assert_eq!(*cog_m, cog, "{side}");
+                        payloads += 1;
+                    }
+                    _ => {}
+                }
+            }
+            assert!(poses_seen > 10 && payloads > 1, "{side}");
+            assert!(
+                cog[2] > 0.0,
+                "{side}: the centre of gravity past the flange"
+            );
+        }
     }
 }

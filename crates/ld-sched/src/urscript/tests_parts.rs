@@ -65,7 +65,10 @@ fn the_payload_follows_the_pen_as_in_the_executor_programs() {
             .steps
             .iter()
             .filter_map(|s| match s {
-                crate::program::Step::Payload { mass_kg } => Some(*mass_kg),
+                crate::program::Step::Payload { mass_kg, cog_m } => {
+                    assert_eq!(*cog_m, crate::program::payload_cog_m(&split.arms[side].tcp));
+                    Some(*mass_kg)
+                }
                 _ => None,
             })
             .collect();
