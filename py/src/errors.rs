@@ -214,6 +214,8 @@ pub(crate) fn kin_input(message: impl Into<String>) -> PyErr {
 /// | `PenChangeIntrudes` | `ScheduleError` (`reason = "pen change intrudes"`, `arm`; `details`: `color`, `by_mm`) |
 /// | `Param` | `ScheduleParameterError` (a `ScheduleError` and an `InvalidParameterError`; `parameter`) |
 /// | `Unsafe` | `ScheduleError` (`reason = "unsafe"`; `details`: `what`, `distance_mm`, `required_mm`, `time_s`, `point_m`, `violations`, `rounds`) |
+/// | `Script` | `ScheduleError` (`reason = "script"`; `details`: `file`, `line`) |
+/// | `MotionStrays` | `ScheduleError` (`reason = "motion strays"`, `arm`; `details`: `file`, `line` (a script's) or `step` (an executor program's), `what`, `distance_mm`, `limit_mm`) |
 /// | `RunFolder` | `RunFolderError` (`path`: the file) |
 /// | `Write` | `LdIOError` (an `OSError`; `path`) |
 pub(crate) fn sched_err(err: SchedError, path: Option<&std::path::Path>) -> PyErr {
@@ -296,6 +298,27 @@ pub(crate) fn sched_err(err: SchedError, path: Option<&std::path::Path>) -> PyEr
                 details.set_item("violations", *violations)?;
                 details.set_item("rounds", *rounds)?;
                 schedule_error("unsafe", None)?
+            }
+            SchedError::Script { file, line, .. } => {
+                details.set_item("file", file)?;
+                details.set_item("line", *line)?;
+                schedule_error("script", None)?
+            }
+            SchedError::MotionStrays {
+                arm,
+                file,
+                unit,
+                line,
+                what,
+                distance_mm,
+                limit_mm,
+            } => {
+                details.set_item("file", file)?;
+                details.set_item(*unit, *line)?;
+                details.set_item("what", what)?;
+                details.set_item("distance_mm", *distance_mm)?;
+                details.set_item("limit_mm", *limit_mm)?;
+                schedule_error("motion strays", Some(arm))?
             }
             SchedError::RunFolder { file, .. } => {
                 kwargs.set_item("path", file)?;

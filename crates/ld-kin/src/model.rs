@@ -185,6 +185,33 @@ impl DhParams {
         (r, t)
     }
 
+    /// DH frames 0..=6 in DH frame 0 (`dh0_from_dhk`: row-major rotation, translation; frame
+    /// 0 the identity): frame k moves with link k. The chain of [`dh_link`] in plain
+    /// arithmetic, for loops that place many points per state.
+    pub fn frames(&self, q: &Joints) -> [([f64; 9], [f64; 3]); JOINTS + 1] {
+        let d = [self.d1, 0.0, 0.0, self.d4, self.d5, self.d6];
+        let a = [0.0, self.a2, self.a3, 0.0, 0.0, 0.0];
+        let mut out = [([1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0], [0.0; 3]); JOINTS + 1];
+        for i in 0..JOINTS {
+            let (st, ct) = q[i].sin_cos();
+            let (sa, ca) = DhParams::ALPHA[i].sin_cos();
+            // Rz(θ)·Tz(d)·Tx(a)·Rx(α), as dh_link
+            let ri = [ct, -st * ca, st * sa, st, ct * ca, -ct * sa, 0.0, sa, ca];
+            let ti = [a[i] * ct, a[i] * st, d[i]];
+            let (r, t) = out[i];
+            let mut rn = [0.0; 9];
+            let mut tn = t;
+            for row in 0..3 {
+                for col in 0..3 {
+                    rn[3 * row + col] = (0..3).map(|k| r[3 * row + k] * ri[3 * k + col]).sum();
+                }
+                tn[row] += (0..3).map(|k| r[3 * row + k] * ti[k]).sum::<f64>();
+            }
+            out[i + 1] = (rn, tn);
+        }
+        out
+    }
+
     /// Origins of DH frames 0..=6 in DH frame 0 (for plots and checks).
     pub fn frame_origins(&self, q: &Joints) -> [Vector3<f64>; JOINTS + 1] {
         let d = [self.d1, 0.0, 0.0, self.d4, self.d5, self.d6];

@@ -121,6 +121,39 @@ pub enum SchedError {
         /// What differs.
         reason: String,
     },
+    /// A URScript program that is not of the form the motion model reads
+    /// ([`crate::motion`]): the file, the line and what is wrong.
+    #[error("{file} line {line}: {reason}")]
+    Script {
+        /// The program's file name (`left.002.script`).
+        file: String,
+        /// The line (1-based).
+        line: usize,
+        /// What is wrong.
+        reason: String,
+    },
+    /// What a controller would run of the exported programs strays from the verified run
+    /// ([`crate::motion`]): beyond the distance allowed from the verified trajectory, out of
+    /// its window's reserved zone, or a move the controller would not run as written.
+    #[error(
+        "{arm} arm, {file} {unit} {line}: {what}: {distance_mm:.2} mm, at most {limit_mm:.2} mm"
+    )]
+    MotionStrays {
+        /// `left` or `right`.
+        arm: String,
+        /// The program (`left.002.script`, `executor/left.json`).
+        file: String,
+        /// `line` (a script's) or `step` (an executor program's).
+        unit: &'static str,
+        /// The line or step, 1-based.
+        line: usize,
+        /// What strays, e.g. `the movej chord strays from the verified trajectory`.
+        what: String,
+        /// How far (mm).
+        distance_mm: f64,
+        /// How far it may (mm).
+        limit_mm: f64,
+    },
     /// Writing an output (run.mcap, a script) failed.
     #[error("writing {what}: {reason}")]
     Write {

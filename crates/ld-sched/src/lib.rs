@@ -35,6 +35,7 @@ pub mod body;
 pub mod capsules;
 pub mod error;
 pub mod handshake;
+pub mod motion;
 pub mod moves;
 pub mod program;
 pub mod program_files;

@@ -10,8 +10,10 @@
 //!   frame (DH frame 0, the pen tip as TCP), the polyline simplified to
 //!   [`ProgramParams::tolerance_mm`] (Douglas–Peucker), so a straight descent or lift is one
 //!   move. Each waypoint has its own blend radius, never more than 0.45 of its shorter
-//!   neighbouring segment, and none at the step's end; each pose carries the planned joints
-//!   there (`q`).
+//!   neighbouring segment ([`crate::motion::blend_radius`], the rule of the URScript export
+//!   too), and none at the step's end; each pose carries the planned joints there (`q`), and
+//!   its rotation vector is the one nearest the pose before's
+//!   ([`crate::motion::rotation_vector_near`]).
 //! - A pick closes the gripper and a place opens it, each followed by a wait
 //!   ([`Step::Grip`]), and the payload is set to match ([`Step::Payload`]: mass and centre of
 //!   gravity, the rule the URScript export uses too).
@@ -31,6 +33,8 @@ use ld_kin::{JOINTS, Joints, Phase, Placement, Pose, Side, TimedPath};
 use serde::Serialize;
 
 use crate::handshake::{SyncPoint, sync_points};
+use crate::motion::blend_radius;
+use crate::motion::rotation_vector_near;
 use crate::timeline::{Activity, ArmTimeline, RackStep, Segment, Timeline};
 
 /// Parameters of the programs.
@@ -212,9 +216,15 @@ fn phase_name(p: Phase) -> &'static str {
 }
 
 fn ur_pose(p: &Pose) -> UrPose {
+    ur_pose_near(p, None)
+}
+
+/// [`ur_pose`] with the rotation vector nearest `prev` of those naming the rotation
+/// ([`rotation_vector_near`]).
+fn ur_pose_near(p: &Pose, prev: Option<[f64; 3]>) -> UrPose {
     let t = p.translation.vector;
-    let r = p.rotation.scaled_axis();
-    [t.x, t.y, t.z, r.x, r.y, r.z]
+    let r = rotation_vector_near(&p.rotation, prev);
+    [t.x, t.y, t.z, r[0], r[1], r[2]]
 }
 
 /// Distance of `p` from the segment `a`–`b` (any dimension).
@@ -275,6 +285,8 @@ struct Builder<'a> {
     last_need: usize,
     /// The payload's centre of gravity ([`payload_cog_m`] of the TCP).
     cog_m: [f64; 3],
+    /// The rotation vector of the last pose written.
+    rvec: Option<[f64; 3]>,
 }
 
 impl Builder<'_> {
@@ -334,9 +346,14 @@ impl Builder<'_> {
             });
             return;
         }
+        // rotation vectors kept continuous from one pose to the next (and from step to step)
         let poses: Vec<UrPose> = samples
             .iter()
-            .map(|s| ur_pose(&self.tip_pose(&s.q)))
+            .map(|s| {
+                let p = ur_pose_near(&self.tip_pose(&s.q), self.rvec);
+                self.rvec = Some([p[3], p[4], p[5]]);
+                p
+            })
             .collect();
         let pts: Vec<Vec<f64>> = poses
             .iter()
@@ -360,7 +377,7 @@ impl Builder<'_> {
                 if i + 1 == kept.len() {
                     0.0
                 } else {
-                    self.params.blend_m.min(0.45 * len(i - 1).min(len(i)))
+                    blend_radius(self.params.blend_m, len(i - 1), len(i))
                 }
             })
             .collect();
@@ -455,6 +472,7 @@ pub fn arm_program(
         }],
         last_need: 0,
         cog_m,
+        rvec: None,
     };
     let mut next = 0;
     for (si, seg) in arm.segments.iter().enumerate() {

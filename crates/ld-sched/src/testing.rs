@@ -31,3 +31,15 @@ pub(crate) fn placement() -> &'static Placement {
         Err(e) => panic!("built-in cell: {e}"),
     })
 }
+
+/// The fixture plan scheduled on the built-in cell with the default run parameters.
+pub(crate) fn scheduled() -> &'static crate::run::Run {
+    static RUN: OnceLock<crate::run::Run> = OnceLock::new();
+    RUN.get_or_init(|| {
+        let p = placement();
+        match crate::run::run(plan(), p, &crate::run::RunParams::for_placement(p)) {
+            Ok(r) => r,
+            Err(e) => panic!("schedule: {e}"),
+        }
+    })
+}

@@ -10,19 +10,29 @@ use ld_kin::{
 use nalgebra::Point3;
 
 use crate::handshake::{SyncPoint, sync_points};
+use crate::motion::BodyPoints;
+use crate::motion::ControllerKin;
+use crate::motion::rotation_vector_near;
 use crate::moves::GRIP_S;
 use crate::program::{ProgramParams, payload_cog_m};
 use crate::timeline::{Activity, ArmTimeline, RackStep, Segment, Timeline};
 
+use super::pen_up::{JOINT_BLEND_M, fit_blends, pen_up_waypoints, piece_corners};
 use super::straight::{Stmt, merge_straight, stop_at_syncs};
 
 /// A pose as URScript: `p[x, y, z, rx, ry, rz]` (m, rotation vector in rad).
 pub(super) fn pose_str(p: &Pose) -> String {
+    pose_str_near(p, None)
+}
+
+/// [`pose_str`] with the rotation vector nearest `prev` of those naming the rotation
+/// ([`rotation_vector_near`]).
+pub(super) fn pose_str_near(p: &Pose, prev: Option<[f64; 3]>) -> String {
     let t = p.translation.vector;
-    let r = p.rotation.scaled_axis();
+    let r = rotation_vector_near(&p.rotation, prev);
     format!(
         "p[{:.6}, {:.6}, {:.6}, {:.6}, {:.6}, {:.6}]",
-        t.x, t.y, t.z, r.x, r.y, r.z
+        t.x, t.y, t.z, r[0], r[1], r[2]
     )
 }
 
@@ -67,6 +77,16 @@ pub(super) struct Program<'a> {
     /// Straight runs of descent, approach and lift pieces become one `movel` (always, but
     /// for the tests' before/after figures).
     straight: bool,
+    /// The fixed-step rule (a pen-up waypoint every 0.05 rad
+    /// or 20 mm, fixed blends, rotation vectors as they come): for the tests' break-check.
+    #[cfg(test)]
+    fixed_step: bool,
+    /// The arm as its controller sees it (the pen tip as TCP).
+    kin: ControllerKin<'a>,
+    /// The body points the pen-up waypoints are bounded at.
+    body_points: BodyPoints,
+    /// The rotation vector of the last pose written (the next one is chosen near it).
+    rvec: Option<[f64; 3]>,
     /// Where the arm is after the statements so far (the last move's target).
     q: Joints,
     /// The gripper holds a pen.
@@ -98,6 +118,9 @@ pub(super) struct Cut {
     /// A segment boundary (pen up, between strokes or rack steps), not a sync point inside a
     /// segment's motion.
     pub(super) between_segments: bool,
+    /// The rotation vector of the last pose written before it (the next part's first pose
+    /// is written near it).
+    pub(super) rvec: Option<[f64; 3]>,
 }
 
 impl<'a> Program<'a> {
@@ -124,6 +147,11 @@ impl<'a> Program<'a> {
             limits,
             accel,
             straight: true,
+            #[cfg(test)]
+            fixed_step: false,
+            kin: ControllerKin::with_pen(placement, side),
+            body_points: BodyPoints::new(placement, side),
+            rvec: None,
             q: arm.q0,
             gripper: false,
             moves: 0,
@@ -157,6 +185,7 @@ impl<'a> Program<'a> {
             gripper: self.gripper,
             done: self.done,
             between_segments,
+            rvec: self.rvec,
         });
     }
 
@@ -247,11 +276,15 @@ impl<'a> Program<'a> {
         self.next_point += inner.len();
         let mut stmts = self.waypoints(tp, inner);
         let samples = &tp.path.samples;
-        let from = self.tip_pose(&samples.first().map_or(self.arm.q0, |x| x.q));
+        let q_from = samples.first().map_or(self.arm.q0, |x| x.q);
+        let from = self.tip_pose(&q_from);
         if self.straight {
             stmts = merge_straight(from, stmts);
         }
         stop_at_syncs(&mut stmts);
+        if !self.fixed_step() {
+            fit_blends(&self.kin, &self.body_points, q_from, &mut stmts);
+        }
         // where a pen-up move ends above a rack slot or a stroke's start, the target is the
         // pose, through the controller's own (calibrated) inverse kinematics
         let calibrated = matches!(
@@ -267,15 +300,65 @@ impl<'a> Program<'a> {
         self.write_statements(&stmts, calibrated);
     }
 
+    /// `true` when writing by the fixed-step rule (the tests' break-check).
+    fn fixed_step(&self) -> bool {
+        #[cfg(test)]
+        {
+            self.fixed_step
+        }
+        #[cfg(not(test))]
+        {
+            false
+        }
+    }
+
     /// The statements of a timed motion, before merging: a `movel` waypoint every 2 mm of
-    /// the pen-down path, a `movej` waypoint every 0.05 rad or 20 mm of the pen-up path, one
-    /// at every phase change and at the end, and the sync points `inner` (their windows'
-    /// start times) after the waypoint at or past their time.
-    fn waypoints(&self, tp: &TimedPath, inner: Vec<(f64, SyncPoint)>) -> Vec<Stmt> {
-        let mut inner = inner.into_iter().peekable();
+    /// the pen-down path; the pen-up path's waypoints by [`pen_up_waypoints`] (a Cartesian
+    /// bound on every link, the corners where its pieces meet kept, no blend there); one at
+    /// every phase change and at the end, and the sync points `inner` (their windows' start
+    /// times) after the waypoint at or past their time.
+    fn waypoints(&mut self, tp: &TimedPath, inner: Vec<(f64, SyncPoint)>) -> Vec<Stmt> {
         let samples = &tp.path.samples;
         let n = samples.len();
         let vmax = highest_joint_speed(tp).max(0.01);
+        let time = |k: usize| tp.times_s.get(k).copied().unwrap_or(f64::INFINITY);
+        // the sample each inner sync point comes after: the first at or past its time
+        let sync_at: Vec<usize> = inner
+            .iter()
+            .filter_map(|(t, _)| (1..n).find(|&k| *t <= time(k) + 1e-12))
+            .collect();
+        // the pen-up runs' waypoints and corners
+        let (mut keep, mut corner) = (vec![false; n], vec![false; n]);
+        let mut k = 1;
+        while k < n {
+            if samples[k].phase != Phase::Travel {
+                k += 1;
+                continue;
+            }
+            let a = k;
+            let mut b = k;
+            while b + 1 < n && samples[b + 1].phase == Phase::Travel {
+                b += 1;
+            }
+            // the run's path: from the sample before its first to its last
+            let q: Vec<Joints> = samples[a - 1..=b].iter().map(|s| s.q).collect();
+            let forced: Vec<usize> = sync_at
+                .iter()
+                .filter(|&&s| s >= a && s <= b)
+                .map(|&s| s + 1 - a)
+                .collect();
+            if !self.fixed_step() {
+                let kept = pen_up_waypoints(&self.kin, &self.body_points, &q, &forced);
+                for (i, x) in kept.iter().enumerate().skip(1) {
+                    keep[a - 1 + i] = *x;
+                }
+                for c in piece_corners(&q) {
+                    corner[a - 1 + c] = true;
+                }
+            }
+            k = b + 1;
+        }
+        let mut inner = inner.into_iter().peekable();
         let mut last_q = samples.first().map(|x| x.q).unwrap_or(self.arm.q0);
         let mut last_tip: Option<Point3<f64>> = None;
         let mut stmts = Vec::new();
@@ -288,15 +371,20 @@ impl<'a> Program<'a> {
                 .map(|j| (smp.q[j] - last_q[j]).abs())
                 .fold(0.0, f64::max);
             let phase_change = samples.get(k + 1).is_some_and(|nx| nx.phase != smp.phase);
-            let t_k = tp.times_s.get(k).copied().unwrap_or(f64::INFINITY);
+            let t_k = time(k);
             let sync_here = inner.peek().is_some_and(|(t, _)| *t <= t_k + 1e-12);
+            let pen_up_due = if self.fixed_step() {
+                dq >= 0.05 || moved_mm >= 20.0
+            } else {
+                keep[k]
+            };
             let due = end
                 || phase_change
                 || sync_here
                 || if cartesian {
                     moved_mm >= 2.0
                 } else {
-                    dq >= 0.05 || moved_mm >= 20.0
+                    pen_up_due
                 };
             if !due {
                 continue;
@@ -311,7 +399,8 @@ impl<'a> Program<'a> {
                     r,
                 });
             } else {
-                let r = if end { 0.0 } else { 0.002 };
+                let stop = end || (!self.fixed_step() && (phase_change || corner[k]));
+                let r = if stop { 0.0 } else { JOINT_BLEND_M };
                 stmts.push(Stmt::Joint {
                     q: smp.q,
                     pose: self.tip_pose(&smp.q),
@@ -330,24 +419,35 @@ impl<'a> Program<'a> {
         stmts
     }
 
+    /// A pose as URScript, its rotation vector the one nearest the last pose's (as they
+    /// come under the fixed-step rule).
+    fn pose_text(&mut self, p: &Pose) -> String {
+        if self.fixed_step() {
+            return pose_str(p);
+        }
+        let text = pose_str_near(p, self.rvec);
+        self.rvec = Some(rotation_vector_near(&p.rotation, self.rvec));
+        text
+    }
+
     /// Writes `stmts`; the `movej` at index `calibrated` (if any) goes to its pose through
     /// the controller's inverse kinematics (`get_inverse_kin`, our joints as `qnear`).
     fn write_statements(&mut self, stmts: &[Stmt], calibrated: Option<usize>) {
         for (k, st) in stmts.iter().enumerate() {
             match st {
                 Stmt::Linear { pose, q, v, r, .. } => {
+                    let pose = self.pose_text(pose);
                     self.line(format_args!(
-                        "  movel({}, a={LIN_ACCEL_M_S2:.3}, v={v:.4}, r={r:.4})",
-                        pose_str(pose)
+                        "  movel({pose}, a={LIN_ACCEL_M_S2:.3}, v={v:.4}, r={r:.4})"
                     ));
                     self.moved_blending(*q, *r);
                 }
                 Stmt::Joint { q, pose, v, r } => {
                     let accel = self.accel;
                     if calibrated == Some(k) {
+                        let pose = self.pose_text(pose);
                         self.line(format_args!(
-                            "  movej(get_inverse_kin({}, qnear={}), a={accel:.3}, v={v:.4}, r={r:.4})",
-                            pose_str(pose),
+                            "  movej(get_inverse_kin({pose}, qnear={}), a={accel:.3}, v={v:.4}, r={r:.4})",
                             joints_str(q)
                         ));
                     } else {
@@ -461,11 +561,27 @@ pub(super) fn program_bodies(
     timeline: &Timeline,
     straight: bool,
 ) -> PerArm<Body> {
+    bodies_by(placement, timeline, &|prog| prog.straight = straight)
+}
+
+/// Both arms' program bodies by the fixed-step rule (a pen-up waypoint every
+/// 0.05 rad or 20 mm, fixed blends, rotation vectors as they come): for the break-check.
+#[cfg(test)]
+pub(super) fn fixed_step_bodies(placement: &Placement, timeline: &Timeline) -> PerArm<Body> {
+    bodies_by(placement, timeline, &|prog| prog.fixed_step = true)
+}
+
+/// Both arms' program bodies, each [`Program`] set up by `setup` before it is written.
+fn bodies_by(
+    placement: &Placement,
+    timeline: &Timeline,
+    setup: &dyn Fn(&mut Program<'_>),
+) -> PerArm<Body> {
     let points = sync_points(timeline);
     PerArm::from_fn(|side| {
         let arm = timeline.arm(side);
         let mut prog = Program::new(placement, arm, side, &points[side]);
-        prog.straight = straight;
+        setup(&mut prog);
         prog.start();
         for (si, seg) in arm.segments.iter().enumerate() {
             prog.segment(si, seg);

@@ -54,9 +54,10 @@ mod check;
 mod body;
 mod ids;
 mod parts;
+mod pen_up;
 mod straight;
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;
 #[cfg(test)]
 mod tests_parts;
 mod text;
@@ -66,6 +67,10 @@ pub use parts::{
     ArmParts, MAX_MOVES_PER_PART, MIN_MOVES_PER_PART, Part, SCRIPTS_FORMAT, ScriptParts,
     check_max_moves, program_parts, program_parts_max,
 };
+#[cfg(test)]
+pub(crate) use pen_up::piece_corners as pen_up_corners;
+#[cfg(test)]
+pub(crate) use text::fixed_step_programs;
 pub use text::{
     BEAT_S, BEAT_WAITING_S, HANDSHAKE_PROTOCOL, LINK_TIMEOUT_S, START_TOLERANCE_RAD, program,
     programs,

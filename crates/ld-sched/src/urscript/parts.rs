@@ -11,7 +11,7 @@ use crate::error::{Result, SchedError};
 use crate::program::{ProgramParams, payload_cog_m};
 use crate::timeline::Timeline;
 
-use super::body::{Body, Cut, joints_str, payload_line, pose_str, program_bodies};
+use super::body::{Body, Cut, joints_str, payload_line, pose_str, pose_str_near, program_bodies};
 use super::ids::{RunId, SyncTarget, fnv1a64, plan_hash};
 use super::text::{HANDSHAKE_PROTOCOL, PartOf, line, wrap};
 
@@ -316,7 +316,7 @@ fn resume(s: &mut String, body: &Body, c: &Cut, n: usize) {
     line!(
         s,
         "  movej(get_inverse_kin({}, qnear={}), a={:.3}, v={:.3})  # where part {} ended",
-        pose_str(&c.pose),
+        pose_str_near(&c.pose, c.rvec),
         joints_str(&c.q),
         body.accel,
         body.v_start,

@@ -1,8 +1,6 @@
 //! Tests of the whole programs: the ids and the plan hash they carry, their grammar, the
 //! moves through the controller's inverse kinematics, the blends before sync points and the
-//! straight runs merged; and the fixtures the parts' tests share ([`scheduled`], [`both`]).
-
-use std::sync::OnceLock;
+//! straight runs merged; and the fixtures the parts' tests share ([`both`], [`ID`]).
 
 use ld_kin::{JOINTS, PerArm, Phase, Pose, Side};
 
@@ -12,22 +10,11 @@ use super::text::programs_with;
 use super::*;
 use crate::handshake::SyncPoint;
 use crate::moves::GRIP_S;
-use crate::run::{Run, RunParams};
-use crate::testing::{placement, plan};
+use crate::testing::placement;
+pub(super) use crate::testing::scheduled;
 use crate::timeline::{Activity, RackStep};
 
-pub(super) fn scheduled() -> &'static Run {
-    static RUN: OnceLock<Run> = OnceLock::new();
-    RUN.get_or_init(|| {
-        let p = placement();
-        match crate::run::run(plan(), p, &RunParams::for_placement(p)) {
-            Ok(r) => r,
-            Err(e) => panic!("schedule: {e}"),
-        }
-    })
-}
-
-pub(super) const ID: RunId = RunId::from_u128(0x0123_4567_89ab_cdef_0011_2233_4455_6677);
+pub(crate) const ID: RunId = RunId::from_u128(0x0123_4567_89ab_cdef_0011_2233_4455_6677);
 
 pub(super) fn both(sync: &SyncTarget, id: RunId) -> PerArm<String> {
     programs(placement(), &scheduled().schedule.timeline, sync, id)
@@ -176,7 +163,7 @@ fn the_plan_hash_follows_the_motion_only() {
         "the address and the run id are not the plan"
     );
     assert_ne!(a[Side::Left], b[Side::Left]);
-    // one joint of one waypoint moved by 1 mrad: another plan
+    // one joint of one waypoint (a motion's end: always one) moved by 1 mrad: another plan
     let mut timeline = scheduled().schedule.timeline.clone();
     let moved = timeline
         .arms
@@ -184,7 +171,7 @@ fn the_plan_hash_follows_the_motion_only() {
         .segments
         .iter_mut()
         .filter_map(|s| s.path.as_mut())
-        .find_map(|tp| tp.path.samples.get_mut(1));
+        .find_map(|tp| tp.path.samples.last_mut());
     match moved {
         Some(smp) => smp.q[0] += 1e-3,
         None => panic!("no motion in the right arm's timeline"),

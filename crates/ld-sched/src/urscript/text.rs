@@ -396,6 +396,30 @@ pub(super) fn programs_with(
     })
 }
 
+/// Both arms' whole programs by the fixed-step rule
+/// ([`super::body::fixed_step_bodies`]): for the break-check.
+#[cfg(test)]
+pub(crate) fn fixed_step_programs(
+    placement: &Placement,
+    timeline: &Timeline,
+    sync: &SyncTarget,
+    run_id: RunId,
+) -> PerArm<String> {
+    let bodies = super::body::fixed_step_bodies(placement, timeline);
+    let hash = plan_hash(bodies.as_ref().map(|b| b.text.as_str()));
+    PerArm::from_fn(|side| {
+        let arm = timeline.arm(side);
+        let part = PartOf {
+            n: 1,
+            of: 1,
+            entry: 0,
+            done: bodies[side].done,
+            start_q: arm.q0,
+        };
+        wrap(arm, side, &bodies[side].text, sync, run_id, &hash, part)
+    })
+}
+
 /// The URScript program of `side`'s arm in `timeline` (one of [`programs`]).
 pub fn program(
     placement: &Placement,
