@@ -5,7 +5,10 @@
 //! (each arm's program for `python -m ldcore.cell run`, `left.json` and `right.json`, and their
 //! manifest `programs.json`: ld-sched's `program_files`) and `run_summary.json` (ld-sched's
 //! `RunReport`, the same run after run; its wall-clock timings go to `timings.json`) — all
-//! through the staging folder, so a failed run leaves nothing.
+//! through the staging folder, so a failed run leaves nothing. What a controller would run of
+//! the scripts and the executor's programs is checked against the verified run first
+//! (ld-sched's motion check): a program that strays is refused (exit 2, naming the arm, the
+//! file, its line or step and the distance).
 
 use std::io::BufWriter;
 use std::path::PathBuf;
@@ -171,6 +174,25 @@ pub fn run_run(args: &RunArgs, interactive: bool) -> anyhow::Result<()> {
         args.max_moves_per_part,
     )
     .map_err(bad)?;
+    // the executor's programs, with the run id and plan hash the scripts carry and the cell
+    let programs = PerArm::from_fn(|side| {
+        arm_program(
+            &placement,
+            &run.schedule.timeline,
+            side,
+            &ProgramParams::default(),
+        )
+    });
+    // what a controller would run of them, checked against the verified run: a program that
+    // strays is refused, and nothing is written
+    let t_check = Instant::now();
+    let motion =
+        ld_sched::motion::check_exports(&placement, &run.schedule.timeline, &scripts, &programs)
+            .map_err(bad)?;
+    if let Some(e) = motion.refusal() {
+        return Err(bad(e));
+    }
+    let t_check = t_check.elapsed();
     // the parts in a folder of their own, replaced as a whole: no part of an older run
     // stays beside them
     let scripts_dir = staging.path(SCRIPTS_DIR);
@@ -183,15 +205,6 @@ pub fn run_run(args: &RunArgs, interactive: bool) -> anyhow::Result<()> {
     }
     let manifest = serde_json::to_vec_pretty(&scripts.manifest()).context(SCRIPTS_MANIFEST)?;
     write_bytes(&scripts_dir.join(SCRIPTS_MANIFEST), &manifest)?;
-    // the executor's programs, with the run id and plan hash the scripts carry and the cell
-    let programs = PerArm::from_fn(|side| {
-        arm_program(
-            &placement,
-            &run.schedule.timeline,
-            side,
-            &ProgramParams::default(),
-        )
-    });
     let files = ProgramFiles::new(&programs, &run_id.to_string(), &scripts.plan_hash, &cell)
         .map_err(bad)?;
     let programs_dir = staging.path(PROGRAMS_DIR);
@@ -201,7 +214,7 @@ pub fn run_run(args: &RunArgs, interactive: bool) -> anyhow::Result<()> {
         write_bytes(&programs_dir.join(name), &bytes)?;
     }
     sp.finish_and_clear();
-    let t_write = t2.elapsed();
+    let t_write = t2.elapsed().saturating_sub(t_check);
 
     let ms = |d: std::time::Duration| d.as_secs_f64() * 1e3;
     let report = RunReport {
@@ -217,7 +230,7 @@ pub fn run_run(args: &RunArgs, interactive: bool) -> anyhow::Result<()> {
         sim,
         timings_ms: RunTimings {
             plan: ms(t_plan),
-            schedule_verify: ms(t_sched),
+            schedule_verify: ms(t_sched + t_check),
             write: ms(t_write),
         },
     };

@@ -35,8 +35,12 @@ use crate::zones::{Cuts, Zone};
 use super::body_points::{BodyPoints, deviation_m};
 use super::path::{ControllerPath, PieceKind};
 
-/// How far (mm) a point of the controller's path may lie from the verified trajectory.
-pub const DEVIATION_LIMIT_MM: f64 = 1.0;
+/// How far (mm) a point of the controller's path may lie from the verified trajectory: the
+/// tolerance the scheduler's clearance carries for the motion between the states it measures
+/// ([`crate::scheduler::SAMPLE_TOLERANCE_MM`]), so a path within it keeps the clearance the
+/// verification counted on. (The pen-up waypoints keep a far tighter bound of their own,
+/// `urscript::pen_up`.)
+pub const DEVIATION_LIMIT_MM: f64 = SAMPLE_TOLERANCE_MM;
 
 /// How close (rad, every joint) a move's target must be to a planned state to be that state.
 pub const ANCHOR_RAD: f64 = 1e-4;

@@ -68,17 +68,18 @@ fn the_exported_programs_stay_on_the_verified_run() {
         ] {
             show(&format!("{side} {what}"), m);
             for f in [&m.movej_chords, &m.movej_blends, &m.movel, &m.movel_blends] {
-                assert!(f.max_mm <= DEVIATION_LIMIT_MM, "{side} {what}: {f:?}");
+                // the fixture's figures stay within 1 mm, well inside the limit
+                assert!(
+                    f.max_mm <= 1.0 && 1.0 < DEVIATION_LIMIT_MM,
+                    "{side} {what}: {f:?}"
+                );
             }
             assert!(
                 m.movej_chords.count > 0 && m.movel.count > 0,
                 "{side} {what}"
             );
             assert_eq!(m.overlaps, 0, "{side} {what}");
-            assert!(
-                m.zone_excess_beyond_plan_mm <= DEVIATION_LIMIT_MM,
-                "{side} {what}"
-            );
+            assert!(m.zone_excess_beyond_plan_mm <= 1.0, "{side} {what}");
         }
         // the scripts' pen-up chords keep the Cartesian bound of their waypoints (their
         // blends add at most the blend bound)
