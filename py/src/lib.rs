@@ -3,9 +3,11 @@
 //! The one crate of the workspace that uses PyO3; the core crates stay free of it. The
 //! Python API is `Scene`, `plan(...) -> Plan`, `Plan`, the metrics `mae` / `ssim`, and the
 //! kinematics `ur5e` (a `Robot`), `JointLimits` and `Cell` ([`kin`]), and the dual-arm
-//! `schedule(plan, cell) -> Schedule` ([`sched`]), with NumPy arrays in and out. Errors are
+//! `schedule(plan, cell) -> Schedule` ([`sched`]), and the flight recorder `CellLog`
+//! ([`cell_log`]), with NumPy arrays in and out. Errors are
 //! the classes of `ldcore.errors`, mapped from the Rust errors in one place ([`errors`]).
 
+mod cell_log;
 mod convert;
 mod errors;
 mod evaluation;
@@ -129,5 +131,6 @@ fn _ldcore(m: &Bound<'_, PyModule>) -> PyResult<()> {
     kin::register(m)?;
     evaluation::register(m)?;
     sched::register(m)?;
+    cell_log::register(m)?;
     Ok(())
 }

@@ -40,7 +40,7 @@ fn params_dict<'py>(py: Python<'py>, p: &RunParams) -> PyResult<Bound<'py, PyDic
     Ok(d.cast_into::<PyDict>()?)
 }
 
-fn parse_side(side: &str) -> PyResult<Side> {
+pub(crate) fn parse_side(side: &str) -> PyResult<Side> {
     match side {
         "left" => Ok(Side::Left),
         "right" => Ok(Side::Right),
@@ -593,7 +593,7 @@ impl Schedule {
 }
 
 /// The cell's placement (its reach check) with the GIL released.
-fn place(py: Python<'_>, cell: Option<&Bound<'_, Cell>>) -> PyResult<Placement> {
+pub(crate) fn place(py: Python<'_>, cell: Option<&Bound<'_, Cell>>) -> PyResult<Placement> {
     let default;
     let cell = match cell {
         Some(c) => &c.get().inner,

@@ -48,6 +48,8 @@ def test_stub_names_match_the_module():
     assert set(_ldcore.__all__) | {"__all__"} == top
     for name, members in classes.items():
         cls = getattr(_ldcore, name)
+        # a constructor and the context-manager methods are dunders dir() lists on every class
+        members -= {"__new__", "__enter__", "__exit__"}
         assert members == public(cls) - {"__all__"}, name
     # every native callable carries a text signature, which stubtest compares
     assert inspect.signature(_ldcore.plan).parameters["n"].default == 2000

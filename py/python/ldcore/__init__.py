@@ -67,6 +67,7 @@ if TYPE_CHECKING:
     from ._ldcore import SCENE_VERSION as SCENE_VERSION
     from ._ldcore import ArmTimeline as ArmTimeline
     from ._ldcore import Cell as Cell
+    from ._ldcore import CellLog as CellLog
     from ._ldcore import JointLimits as JointLimits
     from ._ldcore import Plan as Plan
     from ._ldcore import Robot as Robot
@@ -98,6 +99,7 @@ _NATIVE = (
     "SCENE_VERSION",
     "ArmTimeline",
     "Cell",
+    "CellLog",
     "JointLimits",
     "Plan",
     "Robot",

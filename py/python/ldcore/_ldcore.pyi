@@ -5,6 +5,8 @@ stubtest (signatures).
 """
 
 import os
+from collections.abc import Sequence
+from pathlib import Path
 from typing import Any, Final, final
 
 import numpy as np
@@ -14,6 +16,7 @@ __all__ = [
     "ArmTimeline",
     "COLOR_SPACES",
     "Cell",
+    "CellLog",
     "JointLimits",
     "ORDERS",
     "PLAN_VERSION",
@@ -341,3 +344,25 @@ def eval(
     lpips: bool = False,
     lpips_weights: _Path | None = None,
 ) -> dict[str, Any]: ...
+
+# The flight recorder (py/src/cell_log.rs): cell_log.mcap, what the arms really did, in the
+# encodings of run.mcap's planned topics (/left/actual/joint_states and its /ros2 twin,
+# /left/actual/tcp, /cell/state, /cell/events, the arms' robot_description). Times are
+# seconds from the start of the run; after close() every call raises RuntimeError.
+
+@final
+class CellLog:
+    def __new__(cls, path: _Path, cell: Cell | None = None) -> CellLog: ...
+    @property
+    def path(self) -> Path: ...
+    def joint_state(
+        self, side: str, t_s: float, q: Sequence[float], qd: Sequence[float] | None = None
+    ) -> None: ...
+    def tcp(self, side: str, t_s: float, pose: Sequence[float]) -> None: ...
+    def state(
+        self, side: str, t_s: float, robot_mode: str, safety_status: str, program_state: str
+    ) -> None: ...
+    def event(self, t_s: float, text: str) -> None: ...
+    def close(self) -> None: ...
+    def __enter__(self) -> CellLog: ...
+    def __exit__(self, *args: object) -> bool: ...

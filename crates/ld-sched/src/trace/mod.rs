@@ -9,21 +9,28 @@
 //! holds the messages' encodings and the topic names; `events` the timeline of plan
 //! messages, finished strokes and canvas snapshots; `levels` the stroke clouds
 //! ([`StrokeLevels`]); `scene` the `/scene` entities; `writer` writes the file
-//! ([`write_run_mcap`], [`run_mcap_bytes`]).
+//! ([`write_run_mcap`], [`run_mcap_bytes`]); `out` the message writer both files share;
+//! `cell_log` the flight recorder of a run on the cell, `cell_log.mcap` ([`CellLog`]).
 //!
 //! Every message's log time and publish time are its time in the run (ns from the start).
 //! Joint states and transforms are sampled at `rate_hz` (20 Hz by default, lowered for very
 //! long runs so that there are at most `max_ticks` samples).
 
+mod cell_log;
 mod encode;
 mod events;
 mod levels;
+mod out;
 mod params;
 mod scene;
 #[cfg(test)]
 mod tests;
 mod writer;
 
+pub use cell_log::{
+    CELL_LOG_FILE, CellLog, EVENTS_TOPIC, STATE_SCHEMA, STATE_TOPIC, actual_joint_topic,
+    actual_tcp_topic,
+};
 pub use encode::{joint_topic, robot_description_topic, ros2_joint_topic};
 pub use levels::StrokeLevels;
 pub use params::{JointSeries, TraceParams};

@@ -6,10 +6,9 @@ use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::io::{self, Seek, Write};
 
-use foxglove::Encode;
 use foxglove::messages::{
-    CompressedImage, FrameTransform, FrameTransforms, JointState, JointStates, PointCloud,
-    SceneUpdate, Timestamp,
+    CompressedImage, FrameTransform, FrameTransforms, JointStates, PointCloud, SceneUpdate,
+    Timestamp,
 };
 use ld_core::Plan;
 use ld_core::plan_io::{META_TOPIC, STROKE_TOPIC};
@@ -17,7 +16,7 @@ use ld_core::render::Canvas;
 use ld_kin::{JOINTS, Joints, PerArm, Placement, Pose, PxToMm, Side};
 
 use crate::error::{Result, SchedError};
-use crate::ros2::{self, Ros2Message};
+use crate::ros2;
 use crate::run::Run;
 use crate::timeline::Cursor;
 
@@ -27,6 +26,7 @@ use super::encode::{
 };
 use super::events::{Event, Happening, events};
 use super::levels::{CLOUD_STRIDE, StrokeLevels, cloud_fields, packed_points};
+use super::out::Out;
 use super::params::{JointSeries, TraceParams};
 use super::scene::{static_scene, stroke_entity};
 
@@ -48,12 +48,10 @@ struct Channels {
 
 /// Writes run.mcap, one method per topic family, in the order the file holds them.
 struct RunWriter<'a, W: Write + Seek> {
-    w: mcap::Writer<W>,
+    out: Out<W>,
     plan: &'a Plan,
     placement: &'a Placement,
     ch: Channels,
-    seq: BTreeMap<u16, u32>,
-    buf: Vec<u8>,
     /// The canvas as drawn so far (for the images).
     canvas: Canvas,
     map: PxToMm,
@@ -129,12 +127,10 @@ impl<'a, W: Write + Seek> RunWriter<'a, W> {
         };
         let canvas_px = [plan.meta.canvas.width_px, plan.meta.canvas.height_px];
         Ok(Self {
-            w,
+            out: Out::new(w),
             plan,
             placement,
             ch,
-            seq: BTreeMap::new(),
-            buf: Vec::with_capacity(4096),
             canvas: Canvas::new(canvas_px[0], canvas_px[1]).map_err(werr)?,
             map: placement
                 .px_to_mm([canvas_px[0] as f64, canvas_px[1] as f64])
@@ -144,44 +140,11 @@ impl<'a, W: Write + Seek> RunWriter<'a, W> {
         })
     }
 
-    /// One message of `data` on `channel` at `t_ns` (log and publish time).
-    fn raw(&mut self, channel: u16, t_ns: u64, data: &[u8]) -> Result<()> {
-        let seq = self.seq.entry(channel).or_insert(0);
-        let header = mcap::records::MessageHeader {
-            channel_id: channel,
-            sequence: *seq,
-            log_time: t_ns,
-            publish_time: t_ns,
-        };
-        *seq += 1;
-        self.w.write_to_known_channel(&header, data).map_err(werr)
-    }
-
-    /// One protobuf message on `channel` at `t_ns`.
-    fn msg<T: Encode>(&mut self, channel: u16, t_ns: u64, m: &T) -> Result<()> {
-        let mut buf = std::mem::take(&mut self.buf);
-        buf.clear();
-        m.encode(&mut buf).map_err(werr)?;
-        let r = self.raw(channel, t_ns, &buf);
-        self.buf = buf;
-        r
-    }
-
-    /// One ROS 2 (CDR) message on `channel` at `t_ns`.
-    fn ros2_msg<M: Ros2Message>(&mut self, channel: u16, t_ns: u64, m: &M) -> Result<()> {
-        let mut buf = std::mem::take(&mut self.buf);
-        buf.clear();
-        ros2::encode_into(m, &mut buf).map_err(werr)?;
-        let r = self.raw(channel, t_ns, &buf);
-        self.buf = buf;
-        r
-    }
-
     /// `/<side>/robot_description`: each arm's URDF, at t = 0.
     fn robot_descriptions(&mut self) -> Result<()> {
         for side in Side::BOTH {
             let data = arm_urdf(self.placement, side)?;
-            self.ros2_msg(
+            self.out.ros2_msg(
                 self.ch.robot_description[side],
                 0,
                 &ros2::RosString { data },
@@ -193,7 +156,7 @@ impl<'a, W: Write + Seek> RunWriter<'a, W> {
     /// `/plan/meta`: the plan's meta message, at t = 0.
     fn plan_meta(&mut self) -> Result<()> {
         let data = serde_json::to_vec(&self.plan.meta).map_err(werr)?;
-        self.raw(self.ch.plan_meta, 0, &data)
+        self.out.raw(self.ch.plan_meta, 0, &data)
     }
 
     /// `/plan/stroke`: stroke `i`, at its planned start.
@@ -202,13 +165,13 @@ impl<'a, W: Write + Seek> RunWriter<'a, W> {
             return Ok(());
         };
         let data = serde_json::to_vec(s).map_err(werr)?;
-        self.raw(self.ch.plan_stroke, t_ns, &data)
+        self.out.raw(self.ch.plan_stroke, t_ns, &data)
     }
 
     /// `/scene` at t = 0: table, canvas, racks and both arms' bodies.
     fn static_scene(&mut self) -> Result<()> {
         let update = static_scene(self.plan, self.placement, ts(0));
-        self.msg(self.ch.scene, 0, &update)
+        self.out.msg(self.ch.scene, 0, &update)
     }
 
     /// `/scene`: stroke `i` finished (and drawn on the canvas of the images).
@@ -218,7 +181,7 @@ impl<'a, W: Write + Seek> RunWriter<'a, W> {
         };
         self.canvas.draw(s);
         let update = stroke_entity(s, &self.map, ts(t_ns));
-        self.msg(self.ch.scene, t_ns, &update)?;
+        self.out.msg(self.ch.scene, t_ns, &update)?;
         self.done_points.push(packed_points(s, &self.map));
         self.stroke_clouds(t_ns)
     }
@@ -238,7 +201,7 @@ impl<'a, W: Write + Seek> RunWriter<'a, W> {
                 fields: cloud_fields(),
                 data: data.into(),
             };
-            self.msg(channel, t_ns, &cloud)?;
+            self.out.msg(channel, t_ns, &cloud)?;
         }
         Ok(())
     }
@@ -252,7 +215,7 @@ impl<'a, W: Write + Seek> RunWriter<'a, W> {
             data: png.into(),
             format: "png".into(),
         };
-        self.msg(self.ch.image, t_ns, &img)
+        self.out.msg(self.ch.image, t_ns, &img)
     }
 
     fn event(&mut self, e: Event) -> Result<()> {
@@ -282,7 +245,7 @@ impl<'a, W: Write + Seek> RunWriter<'a, W> {
             self.joint_states(channels, side, t_ns, &q, Some(&v))?;
             self.arm_transforms(side, &q, stamp, &mut tf.transforms);
         }
-        self.msg(self.ch.tf, t_ns, &tf)
+        self.out.msg(self.ch.tf, t_ns, &tf)
     }
 
     /// The joint states of `side` at `q` (rad), `v` (rad/s, if known): foxglove on
@@ -296,29 +259,7 @@ impl<'a, W: Write + Seek> RunWriter<'a, W> {
         v: Option<&Joints>,
     ) -> Result<()> {
         let names = self.placement.arm(side).model.joint_names();
-        let fg = JointStates {
-            timestamp: Some(ts(t_ns)),
-            joints: (0..JOINTS)
-                .map(|j| JointState {
-                    name: names[j].clone(),
-                    position: Some(q[j]),
-                    velocity: v.map(|v| v[j]),
-                    ..Default::default()
-                })
-                .collect(),
-        };
-        let ros = ros2::JointState {
-            header: ros2::Header {
-                stamp: ros2::Time::from_ns(t_ns),
-                frame_id: String::new(),
-            },
-            name: names.to_vec(),
-            position: q.to_vec(),
-            velocity: v.map(|v| v.to_vec()).unwrap_or_default(),
-            effort: Vec::new(),
-        };
-        self.msg(channels.0, t_ns, &fg)?;
-        self.ros2_msg(channels.1, t_ns, &ros)
+        self.out.joint_states(channels, names, t_ns, q, v)
     }
 
     /// The samples of extra joint series `k` from `next[k]` up to run time `until_ns`
@@ -378,9 +319,8 @@ impl<'a, W: Write + Seek> RunWriter<'a, W> {
         }
     }
 
-    fn finish(mut self) -> Result<()> {
-        self.w.finish().map_err(werr)?;
-        Ok(())
+    fn finish(self) -> Result<()> {
+        self.out.finish().map(|_| ())
     }
 }
 
@@ -404,7 +344,7 @@ fn joint_state(cursor: &mut Cursor<'_>, t: f64) -> (Joints, Joints) {
 
 /// The arm's prefixed URDF as XML, the robot named with the prefix too (`left_ur5e`), so that
 /// a viewer keeping one model per robot name keeps both arms.
-fn arm_urdf(placement: &Placement, side: Side) -> Result<String> {
+pub(super) fn arm_urdf(placement: &Placement, side: Side) -> Result<String> {
     let mut robot = placement.arm(side).model.urdf().clone();
     if !robot.name.starts_with(side.prefix()) {
         robot.name = format!("{}{}", side.prefix(), robot.name);
@@ -415,7 +355,10 @@ fn arm_urdf(placement: &Placement, side: Side) -> Result<String> {
     })
 }
 
-fn attach_urdfs<W: Write + Seek>(w: &mut mcap::Writer<W>, placement: &Placement) -> Result<()> {
+pub(super) fn attach_urdfs<W: Write + Seek>(
+    w: &mut mcap::Writer<W>,
+    placement: &Placement,
+) -> Result<()> {
     for side in Side::BOTH {
         let urdf = arm_urdf(placement, side)?;
         w.attach(&mcap::Attachment {
