@@ -28,11 +28,9 @@ from support.sync_peer import (
     PLAN_HASH,
     RIGHT,
     RUN_ID,
-    SOURCE,
-    Controller,
+    Part,
     Start,
     coordinators,
-    hello_part,
     wait_until,
 )
 
@@ -113,29 +111,70 @@ def test_command_line_runs_a_program_in_parts(tmp_path: Path) -> None:
     write_parts(tmp_path, port, {"left": 2, "right": 1})
     p = sync_cli("--run", str(tmp_path), "--left", LEFT, "--right", RIGHT, "--part-timeout", "9")
     try:
-        right = connect_when_up(port, RIGHT)
-        assert right.hello("right") == 0
-        left, ok = hello_part(port, "left", 1)
-        assert ok == 0
-        right.send("right 1 3")
-        left.send("left 1 0")
-        left.send("left 2 0")
-        left.send("part left 1 2")
-        left.close()
-        left, ok = hello_part(port, "left", 2)
-        assert ok == 0
-        left.send("left 3 0")
-        assert right.answer() == 3
-        left.send("left 4 0")
-        right.send("right 2 0")
-        for c in (left, right):
-            c.send("bye")
+        wait_listening(port)
+        right = Part.start(port, "right")
+        left = Part.start(port, "left", 1, 0)
+        right.report(1, 3)
+        left.report(1, 0)
+        left.report(2, 0)
+        left.end(2)
+        left = Part.start(port, "left", 2, 2)
+        left.report(3, 0)
+        assert right.other_reaches(3) == 3
+        left.report(4, 0)
+        right.report(2, 0)
+        left.bye()
+        right.bye()
         _, err = p.communicate(timeout=20)
     finally:
         p.kill()
     assert p.returncode == 0, err
     assert "parts left 2, right 1" in err
     assert "run complete: left 4, right 2" in err
+    state = json.loads((tmp_path / "sync_state.json").read_text())
+    assert state["complete"] is True and state["arms"]["left"]["done"] == 4
+
+
+def test_command_line_resumes_from_its_state_file(tmp_path: Path) -> None:
+    port = free_port()
+    write_parts(tmp_path, port, {"left": 2, "right": 1})
+    args = ("--run", str(tmp_path), "--left", LEFT, "--right", RIGHT)
+    p = sync_cli(*args)
+    try:
+        wait_listening(port)
+        right = Part.start(port, "right")
+        left = Part.start(port, "left")
+        left.report(1, 0)
+        right.report(1, 0)
+        wait_until(lambda: '"done": 1' in (tmp_path / "sync_state.json").read_text())
+        left.close()  # a protective stop: the program ended mid-part
+        assert right.other_reaches(2) == -1
+    finally:
+        p.send_signal(2)
+        _, err = p.communicate(timeout=20)
+    assert p.returncode == 3, err
+    # a fresh start would overwrite where the arms stand: refused
+    again = sync_cli(*args)
+    _, err = again.communicate(timeout=20)
+    assert again.returncode == 2
+    assert "did not finish: give --resume" in err and len(err.strip().splitlines()) == 1
+    p = sync_cli(*args, "--resume", str(tmp_path / "sync_state.json"))
+    try:
+        wait_listening(port)
+        left = Part.start(port, "left", 1, 1)  # part 1 entered at its window 1
+        right = Part.start(port, "right", 1, 1)
+        left.report(2, 0)
+        assert right.other_reaches(2) == 2
+        left.end(2)
+        left = Part.start(port, "left", 2, 2)
+        for arm in (left, right):
+            arm.report(2 + (arm is left), 0)
+            arm.bye()
+        _, err = p.communicate(timeout=20)
+    finally:
+        p.kill()
+    assert p.returncode == 0, err
+    assert "resuming: left part 1 at 1, right part 1 at 1" in err
 
 
 def free_port() -> int:
@@ -155,11 +194,14 @@ def sync_cli(*args: str) -> subprocess.Popen[str]:
     )
 
 
-def connect_when_up(port: int, source: str) -> Controller:
+def wait_listening(port: int) -> None:
+    """Waits until the coordinator started as a process listens on ``port``."""
     deadline = time.monotonic() + 20
     while True:
         try:
-            return Controller(port, source)
+            with socket.create_connection(("127.0.0.1", port), timeout=1, source_address=(
+                "127.0.0.5", 0)):  # fmt: skip
+                return  # a stranger's connection: refused unread
         except ConnectionRefusedError:
             if time.monotonic() > deadline:
                 raise
@@ -169,16 +211,15 @@ def connect_when_up(port: int, source: str) -> Controller:
 def play_one_part_each(port: int) -> None:
     """Both arms' one part (two windows each) to its end, the right arm waiting once for the
     left's second window."""
-    c = {arm: connect_when_up(port, SOURCE[arm]) for arm in ARMS}
-    for arm in ARMS:
-        assert c[arm].hello(arm) == 0
-    c["right"].send("right 1 2")
+    wait_listening(port)
+    c = {arm: Part.start(port, arm) for arm in ARMS}
+    c["right"].report(1, 2)
     for k in (1, 2):
-        c["left"].send(f"left {k} 0")
-    assert c["right"].answer() == 2
-    c["right"].send("right 2 0")
+        c["left"].report(k, 0)
+    assert c["right"].other_reaches(2) == 2
+    c["right"].report(2, 0)
     for arm in ARMS:
-        c[arm].send("bye")
+        c[arm].bye()
 
 
 def test_command_line_runs_a_run_folder_to_the_end(tmp_path: Path) -> None:
@@ -203,9 +244,10 @@ def test_command_line_with_ids_and_a_fault(tmp_path: Path) -> None:
         "--run-id", RUN_ID, "--plan-hash", PLAN_HASH, "--timeout", "0.5",
     )  # fmt: skip
     try:
-        left = connect_when_up(port, LEFT)
-        assert left.hello("left") == 0
-        assert left.answer(timeout=5) == FAULT, "left's silence is a fault"
+        wait_listening(port)
+        left = Part.start(port, "left")
+        assert left.link is not None
+        assert left.link.answer(timeout=5) == FAULT, "left's silence is a fault"
         time.sleep(0.2)
         assert p.poll() is None, "a faulted coordinator keeps holding"
     finally:
@@ -385,23 +427,27 @@ def run_controller(
 ) -> None:
     """What a controller does with its program's handshake (as the script's ld_sync)."""
     rng = random.Random(seed)
-    c = Controller(port, SOURCE[side], timeout=20)
-    assert c.hello(side, plan_hash=plan_hash) == 0
-    other = 0
+    c = Part.start(port, side, plan_hash=plan_hash)
     for done, need in program:
         time.sleep(rng.random() * 0.002)  # the motion before this point
         reported[side] = done
-        c.send(f"{side} {done} {need}")
-        while other < need:
-            reply = c.answer(timeout=20)
-            assert isinstance(reply, int) and reply >= 0, reply
-            other = max(other, reply)
+        c.report(done, need)
+        wait_for_other(c, need)
         if need > 0:
             theirs = reported[other_arm(side)]
             assert theirs >= need, f"{side} passed {done} needing {need}, other sent {theirs}"
-            log.append(f"{side} passed {done} with other at {other} >= {need}")
-    c.send("bye")
-    c.close()
+            log.append(f"{side} passed {done} needing {need}")
+    c.bye()
+
+
+def wait_for_other(c: Part, need: int) -> None:
+    """What the program's ``ld_sync`` does: beats until the other arm has ``need``."""
+    while (reply := c.beat(timeout=20)) != FAULT:
+        assert isinstance(reply, int), reply
+        if reply >= need:
+            return
+        time.sleep(0.001)
+    pytest.fail("the coordinator faulted")
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3])
@@ -429,7 +475,7 @@ def test_two_controllers_finish_in_order(start: Start, run_folder: Path, seed: i
 
 # ---- the real scripts in parts (ld-cli run --max-moves-per-part) ----
 
-PART_END = re.compile(r'^\s*socket_send_line\("part (left|right) (\d+) (\d+)", "ld"\)')
+PART_END = re.compile(r'"part (left|right) (\d+) (\d+)"')
 
 
 @pytest.fixture(scope="module")
@@ -458,30 +504,24 @@ def test_two_controllers_play_the_parts_in_turn(start: Start, parted_run: Path) 
 
     def controller(side: Arm, seed: int) -> None:
         rng = random.Random(seed)
-        other = 0
+        entry = 0
         for n, path in enumerate(run.parts[side], start=1):
             text = path.read_text()
-            c = Controller(port, SOURCE[side], timeout=20)
-            c.send(f"hello {side} {RUN_ID} {run.ids.plan_hash} {n}")
-            assert c.answer(timeout=20) == 0, progress.fault
+            c = Part.start(port, side, n, entry, plan_hash=run.ids.plan_hash)
             for done, need in calls(text):
                 time.sleep(rng.random() * 0.001)
                 reported[side] = done
-                c.send(f"{side} {done} {need}")
-                while other < need:
-                    reply = c.answer(timeout=20)
-                    assert isinstance(reply, int) and reply >= 0, (reply, progress.fault)
-                    other = max(other, reply)
-            ends = [m for m in map(PART_END.match, text.splitlines()) if m]
+                c.report(done, need)
+                wait_for_other(c, need)
+            ends = [m for m in map(PART_END.search, text.splitlines()) if m]
             if n < len(run.parts[side]):
                 assert len(ends) == 1 and ends[0][1] == side and int(ends[0][2]) == n
-                c.send(f"part {side} {n} {ends[0][3]}")
-                c.close()
-                time.sleep(rng.random() * 0.05)  # the runner loads the next part
+                entry = int(ends[0][3])
+                c.end(entry)
+                time.sleep(rng.random() * 0.05)  # the runner sends the next part
             else:
                 assert not ends
-                c.send("bye")
-                c.close()
+                c.bye()
 
     on_both_arms(controller, timeout_s=120)
     wait_until(lambda: progress.complete)

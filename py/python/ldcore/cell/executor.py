@@ -16,8 +16,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -38,7 +36,7 @@ from ldcore.cell.program import (
     Wait,
 )
 from ldcore.errors import CheckFailed, ControllerError, ProtectiveStop
-from ldcore.sync import ARMS, Arm, other_arm
+from ldcore.sync import ARMS, Arm, other_arm, write_json_atomic
 
 STATE_FILE = "cell_state.json"
 FK_TOLERANCE_MM = 1.0
@@ -91,22 +89,6 @@ class ControllerCheck:
     start_pose_plan: list[float]
     """The planned start by ours."""
     fk_difference_mm: float
-
-
-def write_json_atomic(path: Path, obj: object, durable: bool = True) -> None:
-    """Writes ``obj`` to ``path`` through a temporary file and a rename (``durable``: synced
-    to the disk first, so that a power loss keeps it too; a killed process keeps it anyway)."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(obj, f)
-            f.flush()
-            if durable:
-                os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def check_controllers(

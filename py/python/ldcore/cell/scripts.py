@@ -53,7 +53,6 @@ from ldcore.sync import (
     Progress,
     ScriptRun,
     find_manifest,
-    log_to_stderr,
     read_run,
     serve,
 )
@@ -151,7 +150,7 @@ class Runner:
         poll_s: float = DEFAULT_POLL_S,
         end_grace_s: float = 3.0,
         start_grace_s: float = 10.0,
-        log: Log = log_to_stderr,
+        log: Log = print,
     ) -> None:
         self.parts = parts
         self.dash = dashboards
@@ -284,7 +283,7 @@ def start_coordinator(
     right: str,
     host: str | None = None,
     port: int | None = None,
-    log: Log = log_to_stderr,
+    log: Log = print,
     timeout_s: float = DEFAULT_TIMEOUT_S,
     part_timeout_s: float = DEFAULT_PART_TIMEOUT_S,
 ) -> tuple[Coordinator, Progress]:
