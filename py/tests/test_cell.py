@@ -72,29 +72,58 @@ class KilledExecutor(Executor):
             self.halt("executor killed (test)")
 
 
-def pair(seed: int, **faults: Faults) -> dict[Arm, SimController]:
+def pair(seed: int, programs: RunPrograms, **faults: Faults) -> dict[Arm, SimController]:
+    """Both simulated arms, standing where the programs start."""
     return {
         side: SimController(
-            side, time_scale=SCALE, seed=seed * 2 + i, faults=faults.get(side, Faults())
+            side,
+            time_scale=SCALE,
+            seed=seed * 2 + i,
+            faults=faults.get(side, Faults()),
+            q=list(programs[side].start_q),
         )
         for i, side in enumerate(ARMS)
     }
 
 
-def draws(programs: RunPrograms, sims: dict[Arm, SimController]) -> dict[int, list[int]]:
-    """Per stroke: how often each of its pen-down moves (a stroke is cut where a window
-    starts) was completed, from the controllers' logs."""
-    counts: dict[int, list[int]] = {}
+def draws(programs: RunPrograms, sims: dict[Arm, SimController]) -> dict[Arm, list[int]]:
+    """Per arm, per step: how often the controller completed that pen-down move (0 for every
+    other step), from the controllers' logs."""
+    counts: dict[Arm, list[int]] = {}
     for side in ARMS:
-        done = [m.targets for m in sims[side].log if m.completed and m.kind == "movel"]
-        for s in programs[side].steps:
-            if isinstance(s, Movel) and s.phase == "draw" and s.stroke is not None:
-                counts.setdefault(s.stroke, []).append(done.count(s.poses))
+        done = [m.poses for m in sims[side].log if m.completed and m.kind == "movel"]
+        counts[side] = [
+            done.count(s.poses) if isinstance(s, Movel) and s.phase == "draw" else 0
+            for s in programs[side].steps
+        ]
     return counts
 
 
-def drawn_once(counts: dict[int, list[int]]) -> bool:
-    return sorted(counts) == list(range(24)) and all(set(c) == {1} for c in counts.values())
+def drawn_once(
+    programs: RunPrograms, counts: dict[Arm, list[int]], again: dict[Arm, range] | None = None
+) -> list[str]:
+    """What is wrong with the drawing: a stroke's pen-down move not drawn, or drawn again
+    outside ``again`` (per arm, the steps a resume runs again: its stretch)."""
+    bad = []
+    strokes = set()
+    for side in ARMS:
+        for k, s in enumerate(programs[side].steps):
+            if not (isinstance(s, Movel) and s.phase == "draw"):
+                continue
+            strokes.add(s.stroke)
+            n = counts[side][k]
+            twice_ok = again is not None and k in again.get(side, range(0))
+            if n == 0 or (n > 1 and not (twice_ok and n == 2)):
+                bad.append(f"{side} step {k} (stroke {s.stroke}) drawn {n} times")
+    if strokes != set(range(24)):
+        bad.append(f"strokes {sorted(set(range(24)) - strokes)} never drawn")
+    return bad
+
+
+def again(out: Outcome) -> dict[Arm, range]:
+    """The steps a resume ran again: from the sync step it went on from to the one it had
+    stopped in."""
+    return {side: range(r.resume_step, r.from_step + 1) for side, r in out.recovered.items()}
 
 
 def run(
@@ -145,11 +174,11 @@ def test_random_speeds_never_run_conflicting_windows_together(
     sched: ldcore.Schedule, programs: RunPrograms, tmp_path: Path, seed: int
 ) -> None:
     slow = {"left": Faults(slow=3.0)} if seed == 3 else {}
-    sims = pair(seed, **slow)
+    sims = pair(seed, programs, **slow)
     out = run(programs, sims, tmp_path)
     assert out.finished, out.fault
     assert overlaps(out, sched) == []
-    assert drawn_once(draws(programs, sims))
+    assert drawn_once(programs, draws(programs, sims)) == []
     state = json.loads((tmp_path / STATE_FILE).read_text())
     assert state["finished"] is True
 
@@ -163,7 +192,7 @@ def test_without_the_waits_the_arms_run_together(
         for p in (programs.left, programs.right)
     )
     free = RunPrograms(left, right, digest="without waits")
-    out = run(free, pair(5, left=Faults(slow=3.0)), tmp_path)
+    out = run(free, pair(5, programs, left=Faults(slow=3.0)), tmp_path)
     assert out.finished
     assert overlaps(out, sched) != []
 
@@ -177,7 +206,7 @@ def test_protective_stop_then_resume_draws_every_stroke_once(
     motions = sum(1 for s in programs[side].steps if isinstance(s, Movej | Movel))
     at = rng.randrange(1, motions)
     kind = "disconnect_at" if seed == 14 else "protective_stop_at"
-    sims = pair(seed, **{side: Faults(**{kind: at})})
+    sims = pair(seed, programs, **{side: Faults(**{kind: at})})
     first = run(programs, sims, tmp_path)
     assert not first.finished
     assert first.fault is not None
@@ -188,12 +217,11 @@ def test_protective_stop_then_resume_draws_every_stroke_once(
     second = run(programs, sims, tmp_path)
     assert second.finished, second.fault
     assert overlaps(second, sched) == []
-    counts = draws(programs, sims)
-    assert drawn_once(counts), counts
+    assert drawn_once(programs, draws(programs, sims), again(second)) == []
 
 
 def test_killed_executor_resumes_from_its_state_file(programs: RunPrograms, tmp_path: Path) -> None:
-    sims = pair(21)
+    sims = pair(21, programs)
     total = sum(len(programs[side].steps) for side in ARMS)
     first = run(programs, sims, tmp_path, kill_after=total // 2)
     assert not first.finished
@@ -202,17 +230,17 @@ def test_killed_executor_resumes_from_its_state_file(programs: RunPrograms, tmp_
     # a new executor (a new process in real life) reads the state and goes on
     second = run(programs, sims, tmp_path)
     assert second.finished, second.fault
-    assert drawn_once(draws(programs, sims))
+    assert drawn_once(programs, draws(programs, sims), again(second)) == []
 
 
 def test_state_of_another_plan_is_refused(programs: RunPrograms, tmp_path: Path) -> None:
     (tmp_path / STATE_FILE).write_text(json.dumps({"program_hash": "x", "arms": {}}))
     with pytest.raises(CheckFailed, match="another plan"):
-        Executor(programs, pair(0), tmp_path)
+        Executor(programs, pair(0, programs), tmp_path)
 
 
 def test_check_refuses_a_controller_whose_kinematics_differ(programs: RunPrograms) -> None:
-    sims = pair(0)
+    sims = pair(0, programs)
     report = check_controllers(programs, sims)
     assert report["left"].fk_difference_mm < 0.01  # nominal DH agrees with our model
     sims["right"].calibration_offset_m = (0.0, 0.0012, 0.0)

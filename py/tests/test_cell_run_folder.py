@@ -81,19 +81,22 @@ def test_the_executor_runs_the_run_folder_as_scheduled(
     # the controllers move through exactly the programs' motions, in order
     work = tmp_path / "run"
     shutil.copytree(folder, work)
-    sims = {s: SimController(s, time_scale=400.0, seed=i) for i, s in enumerate(ARMS)}
+    sims = {
+        s: SimController(s, time_scale=400.0, seed=i, q=list(programs[s].start_q))
+        for i, s in enumerate(ARMS)
+    }
     check_controllers(programs, sims)
     out = Executor(programs, sims, work).run()
     assert out.finished, out.fault
     for side in ARMS:
         prog = programs[side]
-        planned: list[tuple[str, tuple[tuple[float, ...], ...]]] = [("movej", (prog.start_q,))]
+        planned: list[tuple[str, tuple[tuple[float, ...], ...]]] = []
         for s in prog.steps:
             if isinstance(s, Movej):
                 planned.append(("movej", s.q))
             elif isinstance(s, Movel):
                 planned.append(("movel", s.poses))
-        moved = [(m.kind, m.targets) for m in sims[side].log]
+        moved = [(m.kind, m.targets if m.kind == "movej" else m.poses) for m in sims[side].log]
         assert moved == planned, side
 
 

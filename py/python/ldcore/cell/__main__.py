@@ -1,17 +1,19 @@
 """``python -m ldcore.cell run RUN_DIR (--simulate | --left IP --right IP)``, or
-``python -m ldcore.cell scripts RUN_DIR --left IP --right IP`` (the URScript parts through the
-Dashboard servers, :mod:`ldcore.cell.scripts`).
+``python -m ldcore.cell scripts RUN_DIR --left IP --right IP`` (the URScript parts sent to the
+controllers' secondary interfaces, :mod:`ldcore.cell.scripts`).
 
 ``run`` executes the programs ``ld-cli run`` wrote into the run folder (``executor/``) exactly
 as they are: it never schedules again, so every option the run was made with (``--arms``,
 ``--centre-band-mm``, the cell, ...) holds. A folder whose files are not the ones of one run,
 made for the cell given (``--cell``, default the built-in cell), is refused with one line
-naming the file and what differs (exit 2).
+naming the file and what differs (exit 2). The flight recorder goes to ``cell_log.mcap`` in
+the run folder (an earlier one is kept as ``cell_log.1.mcap``, ``cell_log.2.mcap``, ...).
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import time
@@ -24,6 +26,7 @@ from ldcore.cell.executor import (
     STATE_FILE,
     ArmState,
     Executor,
+    Recorder,
     check_controllers,
 )
 from ldcore.cell.program import RunPrograms, load_run
@@ -54,6 +57,34 @@ def progress_printer(
     return show
 
 
+LOG_FILE = "cell_log.mcap"
+
+
+def saved_joints(state_file: Path) -> dict[str, list[float]]:
+    """The arms' joints a state file kept from the end of the last attempt (none without)."""
+    try:
+        q = json.loads(state_file.read_text()).get("actual_q") or {}
+    except (OSError, ValueError):
+        return {}
+    return {s: list(map(float, v)) for s, v in q.items() if s in ARMS and len(v) == 6}
+
+
+def open_recorder(run_dir: Path, cell: Path | None) -> Recorder:
+    """The flight recorder ``run_dir/cell_log.mcap`` (``ldcore.CellLog``); an earlier one is
+    kept under the next free ``cell_log.<n>.mcap``."""
+    import ldcore
+
+    path = run_dir / LOG_FILE
+    if path.exists():
+        n = 1
+        while (run_dir / f"cell_log.{n}.mcap").exists():
+            n += 1
+        path.rename(run_dir / f"cell_log.{n}.mcap")
+    given = ldcore.Cell.from_file(cell) if cell is not None else None
+    log: Recorder = ldcore.CellLog(path, given)
+    return log
+
+
 def _parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="python -m ldcore.cell")
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -66,6 +97,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--left", help="left controller IP (ur-rtde)")
     run.add_argument("--right", help="right controller IP (ur-rtde)")
     run.add_argument("--json", action="store_true", help="print the summary as JSON")
+    run.add_argument("--no-log", action="store_true", help="no flight recorder (cell_log.mcap)")
     scripts = sub.add_parser(
         "scripts",
         help="play the run's URScript parts in turn through both Dashboard servers",
@@ -88,8 +120,16 @@ def main(argv: list[str] | None = None) -> int:
         programs = load_run(args.run_dir, args.cell)
         controllers: dict[Arm, Controller]
         if args.simulate:
+            # the simulated arms stand where the programs start, or where the state file says
+            # they stopped (a resume)
+            stood = saved_joints(args.run_dir / STATE_FILE)
             controllers = {
-                s: SimController(s, time_scale=args.time_scale, seed=args.seed + i)
+                s: SimController(
+                    s,
+                    time_scale=args.time_scale,
+                    seed=args.seed + i,
+                    q=list(stood.get(s, programs[s].start_q)),
+                )
                 for i, s in enumerate(ARMS)
             }
         else:
@@ -107,13 +147,19 @@ def main(argv: list[str] | None = None) -> int:
                 " from ours",
                 file=sys.stderr,
             )
-        ex = Executor(
-            programs,
-            controllers,
-            args.run_dir,
-            progress=progress_printer(programs, sys.stderr.isatty()),
-        )
-        out = ex.run()
+        recorder = None if args.no_log else open_recorder(args.run_dir, args.cell)
+        try:
+            ex = Executor(
+                programs,
+                controllers,
+                args.run_dir,
+                progress=progress_printer(programs, sys.stderr.isatty()),
+                recorder=recorder,
+            )
+            out = ex.run()
+        finally:
+            if recorder is not None:
+                recorder.close()
     except LdError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -131,6 +177,7 @@ def main(argv: list[str] | None = None) -> int:
             "wall_s": out.wall_s,
             "cpu_s": out.cpu_s,
             "state_file": str(args.run_dir / STATE_FILE),
+            "recovered": {s: dataclasses.asdict(r) for s, r in out.recovered.items()},
         }
         print(json.dumps(summary))
     else:
@@ -143,7 +190,8 @@ def main(argv: list[str] | None = None) -> int:
         )
         if not out.finished:
             print(
-                "clear the stop on the pendant, then run the same command to resume",
+                "clear the stop on the pendant, then run the same command to resume: each arm"
+                " goes back along its path to the start of its stretch, one at a time",
                 file=sys.stderr,
             )
     return 0 if out.finished else 1

@@ -74,6 +74,8 @@ class Movel:
     """A linear pen-tip move through ``poses`` (base frame, the pen tip as TCP)."""
 
     poses: tuple[UrPose, ...]
+    q: tuple[Joints, ...]
+    """The planned joints at each pose (the verified trajectory's state there)."""
     blend_m: tuple[float, ...]
     """Blend radius at each pose (m; 0 at the last)."""
     speed_m_s: float
@@ -99,9 +101,12 @@ class Grip:
 
 @dataclass(frozen=True, slots=True)
 class Payload:
-    """Set the payload (the tool, and the pen when one is held)."""
+    """Set the payload (the tool, and the pen when one is held): its mass and centre of
+    gravity (the one rule of the executor's programs and the URScript export)."""
 
     mass_kg: float
+    cog_m: tuple[float, float, float]
+    """Centre of gravity in the tool flange frame (m)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -163,11 +168,11 @@ class ArmProgram:
             raise RunFolderError(f"{source}: {e.where()}{e}", path=source) from None
         return prog
 
-    def payload_kg(self) -> float:
+    def first_payload(self) -> Payload:
         """The payload its first ``payload`` step sets (the tool alone)."""
         for s in self.steps:
             if isinstance(s, Payload):
-                return s.mass_kg
+                return s
         raise RunFolderError(f"the {self.side} arm's program sets no payload")
 
 
