@@ -1,383 +1,316 @@
-"""The Dashboard runner ``python -m ldcore.cell scripts``, against fake Dashboard servers.
-
-Each fake answers the Dashboard commands the runner uses as PolyScope 5 does (its greeting,
-``load``, ``play``, ``programState``, ``safetystatus``, ``robotmode``, ``is in remote
-control``, ``stop``), records every command, and on ``play`` runs the loaded part's handshake
-as a controller would: from its own loopback address (127.0.0.2 left, 127.0.0.3 right) to the
-coordinator the runner starts, hello with the part number, the ``ld_sync`` reports, and the
-part's ``part`` line or ``bye``. Nothing here has run on URSim or a controller."""
+"""The scripts route, ``python -m ldcore.cell scripts``, end to end against fake controllers
+(``support.fake_ur``): each arm's parts of real runs (``ld-cli run``, several parts each) are
+sent to a fake's script port and run by the fake's URScript interpreter — the program's own
+text: its hello and link, its beats and watchdog, its position check, its ``ld_sync``
+calls — against the runner's coordinator, with moves at random real speeds; the runner
+follows them through the fakes' Dashboard servers. Nothing here has run on URSim or a
+controller."""
 
 from __future__ import annotations
 
 import argparse
+import json
 import re
+import signal
 import socket
-import socketserver
-import threading
+import subprocess
+import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
 from ldcore.cell import scripts as runner
-from ldcore.errors import RunnerError
-from ldcore.sync import ARMS
-from support.scripts import write_parts
+from ldcore.sync import ARMS, read_run
+from support.cli import run_cli_ok
+from support.fake_ur import FakeArm, Faults, fake_pair
+from support.scenes import write_astronaut_npz
 
-LEFT, RIGHT = "127.0.0.2", "127.0.0.3"
-HOST = {"left": LEFT, "right": RIGHT}
 RUN_ID = "5f0c6e2a9b1d4e7f8a3c2b1d0e9f8a7b"
-PLAN_HASH = "9a8b7c6d5e4f3a2b"
-SYNC = re.compile(r"^\s*ld_sync\((\d+), (\d+)\)\s*$")
-PART_LINE = re.compile(r'^\s*socket_send_line\("(part [a-z]+ \d+ \d+|bye)", "ld"\)')
-PART_NO = re.compile(r"^\s*LD_PART = (\d+)\s*$", re.M)
-
-
-class FakeDashboard:
-    """One controller: its Dashboard server and the program it plays."""
-
-    def __init__(self, arm: str, files: dict[str, Path], sync_port: int, port: int = 0) -> None:
-        self.arm = arm
-        self.files = files
-        """What ``load`` finds: the name given -> the local file."""
-        self.sync_port = sync_port
-        self.commands: list[str] = []
-        self.connections = 0
-        self.loaded: str | None = None
-        self.state = "STOPPED"
-        self.safety = "NORMAL"
-        self.mode = "RUNNING"
-        self.remote = "true"
-        self.protective_stop_in: int | None = None
-        """Part number in whose middle the arm has a protective stop."""
-        self.halt_in: int | None = None
-        """Part number that stops in its middle (a popup and halt)."""
-        self.start_delay_s = 0.0
-        """How long after ``play`` a program starts (``programState`` says STOPPED till then)."""
-        self.lock = threading.Lock()
-        self.stop_program = threading.Event()
-        fake = self
-
-        class Handler(socketserver.StreamRequestHandler):
-            def handle(self) -> None:
-                fake.connections += 1
-                self.wfile.write(b"Connected: Universal Robots Dashboard Server\n")
-                for raw in self.rfile:
-                    line = raw.decode().strip()
-                    with fake.lock:
-                        fake.commands.append(line)
-                    self.wfile.write((fake.answer(line) + "\n").encode())
-
-        self.server = socketserver.ThreadingTCPServer((HOST[arm], port), Handler)
-        self.server.daemon_threads = True
-        self.port = self.server.server_address[1]
-        threading.Thread(target=self.server.serve_forever, daemon=True).start()
-
-    def close(self) -> None:
-        self.stop_program.set()
-        self.server.shutdown()
-        self.server.server_close()
-
-    def answer(self, line: str) -> str:
-        if line.startswith("load "):
-            name = line[5:]
-            if name not in self.files:
-                return f"File not found: {name}"
-            self.loaded = name
-            return f"Loading program: {name}"
-        if line == "play":
-            if self.loaded is None or self.safety != "NORMAL" or self.state == "PLAYING":
-                return "Failed to execute: play"
-            self.stop_program.clear()
-            threading.Thread(target=self.program, args=(self.files[self.loaded],)).start()
-            return "Starting program"
-        if line == "stop":
-            self.stop_program.set()
-            self.state = "STOPPED"
-            return "Stopped"
-        if line == "programState":
-            return f"{self.state} {Path(self.loaded or '<unnamed>').name}"
-        if line == "safetystatus":
-            return f"Safetystatus: {self.safety}"
-        if line == "robotmode":
-            return f"Robotmode: {self.mode}"
-        if line == "is in remote control":
-            return self.remote
-        return f"could not understand: '{line}'"
-
-    def program(self, path: Path) -> None:
-        """The part as the controller runs it: its handshake with the coordinator."""
-        time.sleep(self.start_delay_s)
-        self.state = "PLAYING"
-        text = path.read_text()
-        m = PART_NO.search(text)
-        n = int(m[1]) if m else 1
-        calls = [(int(c[1]), int(c[2])) for c in map(SYNC.match, text.splitlines()) if c]
-        ends = [e[1] for e in map(PART_LINE.match, text.splitlines()) if e]
-        sock = socket.create_connection(
-            ("127.0.0.1", self.sync_port), timeout=10, source_address=(HOST[self.arm], 0)
-        )
-        rfile = sock.makefile("rb")
-        try:
-            sock.sendall(f"hello {self.arm} {RUN_ID} {PLAN_HASH} {n}\n".encode())
-            if rfile.readline().strip() != b"(0)":
-                self.state = "STOPPED"  # the popup and halt
-                return
-            for k, (done, need) in enumerate(calls):
-                if self.stop_program.is_set():
-                    return
-                if k == len(calls) // 2 and n == self.protective_stop_in:
-                    self.safety = "PROTECTIVE_STOP"
-                    self.state = "PAUSED"
-                    self.stop_program.wait(10)
-                    return
-                if k == len(calls) // 2 and n == self.halt_in:
-                    return  # halted: the connection drops, no part line
-                time.sleep(0.01)
-                sock.sendall(f"{self.arm} {done} {need}\n".encode())
-            for end in ends:
-                sock.sendall(f"{end}\n".encode())
-        finally:
-            rfile.close()
-            sock.close()
-            if self.state == "PLAYING":
-                self.state = "STOPPED"
-
-
-def run_dir(tmp_path: Path, counts: dict[str, int], sync_port: int = 0) -> Path:
-    write_parts(tmp_path, sync_port, counts, RUN_ID, PLAN_HASH)
-    return tmp_path
-
-
-def fakes(folder: Path, sync_port: int, remote_dir: str | None = None) -> dict[str, FakeDashboard]:
-    """Both arms' fakes, on one port (as both controllers' 29999), finding the parts by the
-    names the runner loads them by."""
-    _, parts = runner.plan_parts(folder, remote_dir)
-    for _ in range(20):
-        left = FakeDashboard("left", {p.remote: p.local for p in parts["left"]}, sync_port)
-        try:
-            right = FakeDashboard(
-                "right", {p.remote: p.local for p in parts["right"]}, sync_port, left.port
-            )
-        except OSError:
-            left.close()
-            continue
-        return {"left": left, "right": right}
-    raise RuntimeError("no port free on both addresses")
-
-
-def loads(f: FakeDashboard) -> list[str]:
-    return [c[5:] for c in f.commands if c.startswith("load ")]
-
-
-def start(folder: Path, **kw: object) -> tuple[runner.Runner, dict[str, FakeDashboard], object]:
-    """The coordinator (on 127.0.0.1, a free port), both fakes and a runner on them."""
-    run, parts = runner.plan_parts(folder)
-    log: list[str] = []
-    server, progress = runner.start_coordinator(
-        run, LEFT, RIGHT, host="127.0.0.1", port=0, log=log.append
-    )
-    f = fakes(folder, server.server_address[1])
-    dash = {arm: runner.Dashboard(HOST[arm], f[arm].port) for arm in ARMS}
-    r = runner.Runner(parts, dash, progress, poll_s=0.02, log=log.append, **kw)  # type: ignore[arg-type]
-    return r, f, server
-
-
-@pytest.fixture
-def cleanup() -> object:
-    items: list[object] = []
-    yield items
-    for it in items:
-        if isinstance(it, FakeDashboard):
-            it.close()
-        else:
-            it.shutdown()  # type: ignore[attr-defined]
-            it.server_close()  # type: ignore[attr-defined]
-
-
-def test_parts_are_played_in_order_per_arm(tmp_path: Path, cleanup: list[object]) -> None:
-    folder = run_dir(tmp_path, {"left": 3, "right": 2})
-    r, f, server = start(folder)
-    cleanup.extend([*f.values(), server])
-    r.run()
-    assert r.progress is not None and r.progress.complete, r.progress and r.progress.fault
-    assert r.played == {"left": 3, "right": 2}
-    assert loads(f["left"]) == ["left.001.script", "left.002.script", "left.003.script"]
-    assert loads(f["right"]) == ["right.001.script", "right.002.script"]
-    for arm in ARMS:
-        cmds = f[arm].commands
-        # the checks come before anything is loaded; each load is played
-        assert cmds[:3] == ["is in remote control", "robotmode", "safetystatus"], cmds
-        assert cmds.count("play") == len(loads(f[arm]))
-        assert "stop" not in cmds
-
-
-def test_a_program_that_starts_after_play_returns_is_followed(
-    tmp_path: Path, cleanup: list[object]
-) -> None:
-    folder = run_dir(tmp_path, {"left": 2, "right": 1})
-    r, f, server = start(folder, end_grace_s=0.05)
-    cleanup.extend([*f.values(), server])
-    f["left"].start_delay_s = 0.3  # still STOPPED at the first polls after play
-    r.run()
-    assert r.played == {"left": 2, "right": 1}
-
-
-def test_a_protective_stop_in_part_2_stops_both_arms(tmp_path: Path, cleanup: list[object]) -> None:
-    folder = run_dir(tmp_path, {"left": 3, "right": 3})
-    r, f, server = start(folder)
-    cleanup.extend([*f.values(), server])
-    f["left"].protective_stop_in = 2
-    with pytest.raises(RunnerError) as e:
-        r.run()
-    msg = str(e.value)
-    assert "\n" not in msg
-    assert msg.startswith("left part 2 of 3 (left.002.script): Safetystatus: PROTECTIVE_STOP")
-    assert msg.endswith("both arms stopped")
-    assert "left.003.script" not in loads(f["left"])
-    for arm in ARMS:
-        assert "stop" in f[arm].commands, arm
-
-
-def test_a_part_that_stops_before_its_end_stops_both_arms(
-    tmp_path: Path, cleanup: list[object]
-) -> None:
-    folder = run_dir(tmp_path, {"left": 2, "right": 2})
-    r, f, server = start(folder)
-    cleanup.extend([*f.values(), server])
-    f["right"].halt_in = 1
-    with pytest.raises(RunnerError) as e:
-        r.run()
-    msg = str(e.value)
-    # the coordinator saw the program drop before its part line, or the runner saw it stop
-    # before the coordinator had its end; either names the arm and its part
-    assert re.fullmatch(
-        r"coordinator fault: right disconnected before bye \(left in part \d, right in part 1\);"
-        r" both arms stopped"
-        r"|right part 1 of 2 \(right\.001\.script\): the program stopped before its end \(no"
-        r" part line or bye at the coordinator\); both arms stopped",
-        msg,
-    ), msg
-    assert "stop" in f["left"].commands and "right.002.script" not in loads(f["right"])
-
-
-def test_an_arm_not_ready_is_refused_before_anything_is_loaded(
-    tmp_path: Path, cleanup: list[object]
-) -> None:
-    folder = run_dir(tmp_path, {"left": 1, "right": 1})
-    r, f, server = start(folder)
-    cleanup.extend([*f.values(), server])
-    f["right"].remote = "false"
-    with pytest.raises(RunnerError, match="right: not in remote control"):
-        r.run()
-    assert not loads(f["left"]) and not loads(f["right"])
-    f["right"].remote, f["left"].safety = "true", "PROTECTIVE_STOP"
-    with pytest.raises(RunnerError, match="left: 'Safetystatus: PROTECTIVE_STOP'"):
-        r.run()
-    assert not loads(f["left"]) and not loads(f["right"])
-
-
-def cli_args(folder: Path, port: int, *extra: str) -> argparse.Namespace:
-    ap = argparse.ArgumentParser()
-    runner.add_arguments(ap)
-    return ap.parse_args(
-        [str(folder), "--left", LEFT, "--right", RIGHT, "--dashboard-port", str(port), *extra]
-    )
+LEFT, RIGHT = "127.0.0.2", "127.0.0.3"
+SCALE = 200.0
 
 
 def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+        return int(s.getsockname()[1])
 
 
-def test_the_command_line_plays_a_run_folder(
-    tmp_path: Path, cleanup: list[object], capsys: pytest.CaptureFixture[str]
+def make_run(folder: Path, n: int, max_moves: int) -> Path:
+    """A run folder of ``n`` strokes whose scripts reach a coordinator on 127.0.0.1 at a
+    port free now, in parts of at most ``max_moves`` moves."""
+    scene = write_astronaut_npz(folder / "scene.npz", 8)
+    run = folder / "run"
+    run_cli_ok(
+        "run", "--scene", str(scene), "-n", str(n), "-k", "3", "-o", str(run), "--no-gif",
+        "--sync", f"127.0.0.1:{free_port()}", "--run-id", RUN_ID,
+        "--max-moves-per-part", str(max_moves),
+    )  # fmt: skip
+    return run
+
+
+@pytest.fixture(scope="module")
+def small_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return make_run(tmp_path_factory.mktemp("small"), 40, 150)
+
+
+def start_q(run: Path, arm: str) -> list[float]:
+    m = json.loads((run / "scripts" / "scripts.json").read_text())
+    return list(m[arm]["parts"][0]["start_q"])
+
+
+@pytest.fixture
+def fakes(small_run: Path) -> Iterator[tuple[dict[str, FakeArm], int, int]]:
+    """Both fakes, each arm standing where its part 1 starts; the run folder without the
+    state file of a test before."""
+    (small_run / "sync_state.json").unlink(missing_ok=True)
+    arms, script, dash = fake_pair(scale=SCALE, seed=1)
+    for arm in ARMS:
+        arms[arm].q = start_q(small_run, arm)
+    yield arms, script, dash
+    for a in arms.values():
+        a.close()
+
+
+def cli_args(run: Path, script: int, dash: int, *extra: str) -> argparse.Namespace:
+    ap = argparse.ArgumentParser()
+    runner.add_arguments(ap)
+    return ap.parse_args(
+        [
+            str(run), "--left", LEFT, "--right", RIGHT, "--script-port", str(script),
+            "--dashboard-port", str(dash), "--poll", "0.01", *extra,
+        ]
+    )  # fmt: skip
+
+
+def outcomes(arm: FakeArm) -> list[str]:
+    return [p.outcome or "running" for p in arm.programs]
+
+
+def test_the_parts_run_end_to_end_through_the_script_port(
+    small_run: Path,
+    fakes: tuple[dict[str, FakeArm], int, int],
+    capsys: pytest.CaptureFixture[str],
 ) -> None:
-    sync_port = free_port()
-    folder = run_dir(tmp_path, {"left": 2, "right": 1}, sync_port)
-    f = fakes(folder, sync_port, "/programs/ld")
-    cleanup.extend(f.values())
+    arms, script, dash = fakes
+    run = read_run(small_run)
+    assert all(len(run.parts[a]) > 2 for a in ARMS), "several parts each"
     log: list[str] = []
-    args = cli_args(folder, f["left"].port, "--remote-dir", "/programs/ld/", "--poll", "0.02")
-    assert runner.main(args, log=log.append) == 0, capsys.readouterr().err
-    assert loads(f["left"]) == ["/programs/ld/left.001.script", "/programs/ld/left.002.script"]
-    assert loads(f["right"]) == ["/programs/ld/right.001.script"]
-    assert "every part played" in capsys.readouterr().out
-    assert any("run complete" in line for line in log), log
+    code = runner.main(cli_args(small_run, script, dash), log=log.append)
+    out = capsys.readouterr()
+    assert code == 0, (out.err, log[-20:], {a: arms[a].popups for a in ARMS})
+    for a in ARMS:
+        assert [p.name for p in arms[a].programs] == [
+            f"{a}_drawing_{k:03}" for k in range(1, len(run.parts[a]) + 1)
+        ]
+        assert outcomes(arms[a]) == ["ended"] * len(run.parts[a]), (a, arms[a].popups)
+        assert arms[a].popups == [] and arms[a].compile_errors == []
+    state = json.loads((small_run / "sync_state.json").read_text())
+    assert state["complete"] is True, (state, log[-10:])
+    assert {a: state["arms"][a]["done"] for a in ARMS} == run.windows
 
 
-class BlockingStderr:
-    """A stderr that takes text but blocks on flush until released (a stopped terminal)."""
-
-    def __init__(self) -> None:
-        self.release = threading.Event()
-        self.text: list[str] = []
-
-    def write(self, text: str) -> int:
-        self.text.append(text)
-        return len(text)
-
-    def flush(self) -> None:
-        self.release.wait()
-
-    def isatty(self) -> bool:
-        return False
-
-
-def test_a_blocked_stderr_never_holds_up_the_run(
-    tmp_path: Path, cleanup: list[object], monkeypatch: pytest.MonkeyPatch
+def test_a_part_that_starts_away_from_its_joints_halts_and_stops_both(
+    small_run: Path,
+    fakes: tuple[dict[str, FakeArm], int, int],
+    capsys: pytest.CaptureFixture[str],
 ) -> None:
-    sync_port = free_port()
-    folder = run_dir(tmp_path, {"left": 2, "right": 1}, sync_port)
-    f = fakes(folder, sync_port)
-    cleanup.extend(f.values())
-    stderr = BlockingStderr()
-    monkeypatch.setattr("sys.stderr", stderr)
-    result: list[int] = []
-    args = cli_args(folder, f["left"].port, "--poll", "0.02")
-    main = threading.Thread(target=lambda: result.append(runner.main(args)), daemon=True)
-    main.start()
-    deadline = time.monotonic() + 20
-    while time.monotonic() < deadline and not (
-        len(loads(f["left"])) == 2 and len(loads(f["right"])) == 1
-    ):
-        time.sleep(0.02)
-    # every part was loaded while stderr was blocked: the log (default: a LogWriter) waited
-    assert len(loads(f["left"])) == 2 and len(loads(f["right"])) == 1, "the run waited for stderr"
-    stderr.release.set()
-    main.join(timeout=20)
-    assert result == [0]
-    assert any("ldcore.sync" in t for t in stderr.text), "the log reached stderr in the end"
+    arms, script, dash = fakes
+    arms["left"].jog([0, 0.02, 0, 0, 0, 0])  # the arm is not where part 1 starts
+    log: list[str] = []
+    assert runner.main(cli_args(small_run, script, dash), log=log.append) == 1
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    assert err.startswith("stopped: coordinator fault: left disconnected before bye (part 1")
+    assert err.endswith("both arms stopped")
+    (popup,) = arms["left"].popups
+    assert re.fullmatch(
+        r"layered-depth: left part 1: joint 2 \(shoulder\) is 0\.02\d* rad from where the part "
+        r"starts: jog the arm there, then start the part again",
+        popup,
+    ), popup
+    assert outcomes(arms["left"]) == ["halted"]
+    assert arms["left"].segments == [], "the arm moved"
+    assert "stop" in [line.split(": ")[1] for line in log if line.startswith("left: stop")]
 
 
 @pytest.mark.parametrize(
-    ("spoil", "message"),
+    ("setup", "message"),
     [
-        (lambda d: (d / "left.002.script").unlink(), "cannot read"),
-        (lambda d: (d / "right.001.script").write_text("def right():\nend\n"), "size or hash"),
+        (lambda a: setattr(a, "remote", False), "right: not in remote control ('false')"),
+        (lambda a: setattr(a, "version", (5, 5, 0, 0)), "right: PolyScope 'URSoftware 5.5.0.0"),
         (
-            lambda d: (d / "scripts.json").write_text(
-                (d / "scripts.json").read_text().replace('"part": 2', '"part": 5')
-            ),
-            "part 2 is missing",
+            lambda a: setattr(a, "safety", "PROTECTIVE_STOP"),
+            "right: 'Safetystatus: PROTECTIVE_STOP'",
         ),
-        (lambda d: (d / "scripts.json").unlink(), "no scripts.json"),
+        (lambda a: setattr(a, "mode", "IDLE"), "right: 'Robotmode: IDLE', not RUNNING"),
     ],
 )
-def test_a_bad_manifest_is_refused_before_anything_is_sent(
-    tmp_path: Path,
-    cleanup: list[object],
+def test_an_arm_not_ready_is_refused_before_anything_is_sent(
+    small_run: Path,
+    fakes: tuple[dict[str, FakeArm], int, int],
     capsys: pytest.CaptureFixture[str],
-    spoil: object,
+    setup: object,
     message: str,
 ) -> None:
-    sync_port = free_port()
-    folder = run_dir(tmp_path, {"left": 2, "right": 1}, sync_port)
-    f = fakes(folder, sync_port)
-    cleanup.extend(f.values())
-    spoil(folder / "scripts")  # type: ignore[operator]
-    assert runner.main(cli_args(folder, f["left"].port), log=lambda _m: None) == 2
+    arms, script, dash = fakes
+    setup(arms["right"])  # type: ignore[operator]
+    assert runner.main(cli_args(small_run, script, dash), log=lambda _m: None) == 1
     err = capsys.readouterr().err
-    assert message in err and len(err.strip().splitlines()) == 1, err
-    for arm in ARMS:
-        assert f[arm].connections == 0 and f[arm].commands == [], arm
+    assert message in err, err
+    assert arms["left"].programs == [] and arms["right"].programs == []
+
+
+def test_before_polyscope_5_6_is_in_remote_control_is_named(small_run: Path) -> None:
+    arms, script, dash = fake_pair()
+    try:
+        arms["left"].version = (5, 4, 3, 0)
+        d = runner.Dashboard(LEFT, dash)
+        assert d.ask("is in remote control") == "could not understand: 'is in remote control'"
+        with pytest.raises(runner.RunnerError, match=r"needs 5\.6 or later"):
+            runner.check_ready("left", d)
+        d.close()
+    finally:
+        for a in arms.values():
+            a.close()
+
+
+def test_a_protective_stop_stops_both_arms_with_one_line(
+    small_run: Path,
+    fakes: tuple[dict[str, FakeArm], int, int],
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    arms, script, dash = fakes
+    arms["right"].faults = Faults(protective_stop_at=150)
+    assert runner.main(cli_args(small_run, script, dash), log=lambda _m: None) == 1
+    err = capsys.readouterr().err.strip()
+    assert re.fullmatch(
+        r"stopped: right part \d+ of \d+ \(right\.\d{3}\.script\): Safetystatus: PROTECTIVE_STOP "
+        r"\(program PAUSED right_drawing_\d{3}\); both arms stopped",
+        err,
+    ), err
+    for a in ARMS:
+        assert not arms[a].playing, f"{a} still runs"
+    stopped = [s for s in arms["right"].segments if not s.completed]
+    assert len(stopped) == 1, "the stopped arm stands in the middle of a move"
+
+
+def test_a_part_that_does_not_compile_never_says_hello(
+    tmp_path: Path,
+    small_run: Path,
+    fakes: tuple[dict[str, FakeArm], int, int],
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    arms, script, dash = fakes
+    # a controller that does not know a function the part calls: it does not start
+    import shutil
+
+    from ldcore.sync import fnv1a64
+
+    run = tmp_path / "run"
+    shutil.copytree(small_run, run)
+    part = run / "scripts" / "left.001.script"
+    text = part.read_text().replace("get_actual_joint_positions()", "get_actual_joint_position()")
+    part.write_text(text)
+    manifest = json.loads((run / "scripts" / "scripts.json").read_text())
+    entry = manifest["left"]["parts"][0]
+    entry["bytes"], entry["fnv1a64"] = len(text.encode()), fnv1a64(text.encode())
+    (run / "scripts" / "scripts.json").write_text(json.dumps(manifest))
+    args = cli_args(run, script, dash, "--start-timeout", "1")
+    assert runner.main(args, log=lambda _m: None) == 1
+    err = capsys.readouterr().err
+    assert "left part 1 of" in err and "no hello within 1 s" in err, err
+    (e,) = arms["left"].compile_errors
+    assert "compile_error_name_not_found:get_actual_joint_position:" in e
+
+
+SYNC_PY = Path(__file__).resolve().parents[1] / "python" / "ldcore" / "sync.py"
+
+
+def wait_until(cond: object, timeout: float = 20.0) -> None:
+    deadline = time.monotonic() + timeout
+    while not cond():  # type: ignore[operator]
+        assert time.monotonic() < deadline, "timed out"
+        time.sleep(0.01)
+
+
+@pytest.mark.parametrize("how", ["killed", "frozen"])
+def test_a_lost_coordinator_halts_both_programs_by_their_watchdog(
+    tmp_path: Path, small_run: Path, fakes: tuple[dict[str, FakeArm], int, int], how: str
+) -> None:
+    # the coordinator as its own process, both arms' part 1 sent to their script ports, then
+    # the coordinator killed (its connections closed) or frozen (SIGSTOP: nothing answers)
+    arms, script, dash = fakes
+    for a in ARMS:
+        arms[a].scale = 2.0  # part 1 lasts seconds: the watchdog halts it in the middle
+    run = read_run(small_run)
+    proc = subprocess.Popen(
+        [sys.executable, str(SYNC_PY), "--run", str(small_run), "--left", LEFT, "--right", RIGHT,
+         "--state", str(tmp_path / "state.json")],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    sec = {}
+    try:
+        wait_until(lambda: listening(run.port))
+        sec = {a: runner.Secondary(ip, script) for a, ip in (("left", LEFT), ("right", RIGHT))}
+        for a in ARMS:
+            sec[a].send_program(run.parts[a][0].read_text())
+        wait_until(lambda: all(len(arms[a].segments) > 5 for a in ARMS))
+        assert all(arms[a].playing for a in ARMS), {a: arms[a].popups for a in ARMS}
+        lost = time.monotonic()
+        proc.send_signal(signal.SIGKILL if how == "killed" else signal.SIGSTOP)
+        wait_until(lambda: not any(arms[a].playing for a in ARMS), timeout=10)
+        for a in ARMS:
+            (prog,) = arms[a].programs
+            assert prog.outcome == "halted", (a, prog.outcome)
+            (popup,) = arms[a].popups
+            assert "handshake coordinator" in popup, popup
+            if how == "frozen":
+                assert popup == "layered-depth: no answer from the handshake coordinator for 2 s"
+            # the programs' own watchdog: 2 s without an answer (plus a beat and the time
+            # the fake takes to notice), on this process's clock
+            assert prog.ended_at is not None and prog.ended_at - lost < 2.0 + 0.5 + 0.3, a
+    finally:
+        for s in sec.values():
+            s.close()
+        proc.send_signal(signal.SIGCONT)
+        proc.kill()
+        proc.wait(10)
+
+
+def listening(port: int) -> bool:
+    try:
+        socket.create_connection(
+            ("127.0.0.1", port), timeout=1, source_address=("127.0.0.5", 0)
+        ).close()
+        return True
+    except OSError:
+        return False
+
+
+def test_a_200_stroke_run_runs_end_to_end_in_parts(
+    tmp_path_factory: pytest.TempPathFactory, capsys: pytest.CaptureFixture[str]
+) -> None:
+    folder = make_run(tmp_path_factory.mktemp("big"), 200, 400)
+    run = read_run(folder)
+    assert all(len(run.parts[a]) >= 10 for a in ARMS), {a: len(run.parts[a]) for a in ARMS}
+    arms, script, dash = fake_pair(scale=2 * SCALE, seed=7)
+    try:
+        for a in ARMS:
+            arms[a].q = start_q(folder, a)
+        log: list[str] = []
+        code = runner.main(cli_args(folder, script, dash), log=log.append)
+        assert code == 0, (capsys.readouterr().err, log[-10:])
+        for a in ARMS:
+            assert outcomes(arms[a]) == ["ended"] * len(run.parts[a]), (a, arms[a].popups)
+            moves = sum(1 for s in arms[a].segments if s.completed)
+            manifest = json.loads((folder / "scripts" / "scripts.json").read_text())
+            assert moves == sum(p["moves"] for p in manifest[a]["parts"]), a
+        assert sum("waits:" in line for line in log) > 0, "the arms never waited for each other"
+        state = json.loads((folder / "sync_state.json").read_text())
+        assert state["complete"] is True
+        assert {a: state["arms"][a]["done"] for a in ARMS} == run.windows
+    finally:
+        for f in arms.values():
+            f.close()

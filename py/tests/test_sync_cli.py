@@ -157,7 +157,7 @@ def test_command_line_resumes_from_its_state_file(tmp_path: Path) -> None:
     again = sync_cli(*args)
     _, err = again.communicate(timeout=20)
     assert again.returncode == 2
-    assert "did not finish: give --resume" in err and len(err.strip().splitlines()) == 1
+    assert "did not finish: resume it (--resume)" in err and len(err.strip().splitlines()) == 1
     p = sync_cli(*args, "--resume", str(tmp_path / "sync_state.json"))
     try:
         wait_listening(port)
@@ -381,10 +381,12 @@ def test_scripts_carry_the_handshake(run_folder: Path) -> None:
             assert text.startswith(f"def {name}():") and text.rstrip().endswith("end")
             assert 'str_cat("hello ' in text and f'LD_ARM = "{side}"' in text
             last = n == len(run.parts[side])
-            assert ('socket_send_line("bye", "ld")' in text) == last, path.name
-            # no open-loop waits but the gripper's (the schedule holds the arm in the slot for
-            # it): the heartbeat thread paces itself on its socket reads
-            sleeps = [ln for ln in text.splitlines() if "sleep(" in ln]
+            assert ('ld_send("bye")' in text) == last, path.name
+            # no open-loop waits in the program but the gripper's (the schedule holds the arm
+            # in the slot for it); the link thread paces its beats
+            thread = text[text.index("  thread ld_link():") : text.index("  ld_send(str_cat(")]
+            main = text.replace(thread, "")
+            sleeps = [ln for ln in main.splitlines() if "sleep(" in ln]
             assert all(ln.startswith("  sleep(0.5)  # the gripper ") for ln in sleeps), sleeps
             c = calls(text)
             done += [d for d, _ in c]

@@ -580,11 +580,14 @@ class _Handler(socketserver.BaseRequestHandler):
                 try:
                     raw = rfile.readline(MAX_LINE + 1)
                 except OSError as e:  # a timeout too
-                    if self._alive(conn):
-                        lost = f"connection lost ({e})" if not isinstance(e, TimeoutError) else ""
-                        why = lost or f"no line for {srv.timeout_s:g} s"
-                        progress.trip(f"{arm}: {why} ({self._what(conn)})")
-                    return
+                    if conn.role == "link" and not isinstance(e, TimeoutError):
+                        raw = b""  # a link reset as its thread is killed: as closed
+                    else:
+                        if self._alive(conn):
+                            lost = "" if isinstance(e, TimeoutError) else f"connection lost ({e})"
+                            why = lost or f"no line for {srv.timeout_s:g} s"
+                            progress.trip(f"{arm}: {why} ({self._what(conn)})")
+                        return
                 if not raw:
                     self._closed(conn)
                     return
@@ -934,8 +937,8 @@ def state_to_start(
         except (OSError, UnicodeDecodeError, json.JSONDecodeError):
             saved = None
         if not (isinstance(saved, dict) and saved.get("complete") is True):
-            what = f"{state_path} holds a run that did not finish: give --resume {state_path}"
-            raise ValueError(f"{what} to go on from it, or remove it to start from the beginning")
+            what = f"{state_path} holds a run that did not finish: resume it (--resume)"
+            raise ValueError(f"{what} or remove it to start from the beginning")
     return None
 
 

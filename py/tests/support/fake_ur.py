@@ -38,18 +38,27 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from ldcore.cell.sim import matrix_pose, pose_matrix, ur5e_fk
+
 from support.urscript import CompileError, Program, Stopped
 
 HOME_Q = (0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0)
 
 
-def trapezoid_s(d: float, v: float, a: float) -> float:
-    """The time of a rest-to-rest move over ``d`` at top speed ``v`` and acceleration ``a``."""
+def trapezoid_s(
+    d: float, v: float, a: float, from_rest: bool = True, to_rest: bool = True
+) -> float:
+    """The time of a move over ``d`` at top speed ``v`` and acceleration ``a``, from rest (or
+    at speed, a blend before it) to rest (or on at speed, a blend after it)."""
     if d <= 0 or v <= 0 or a <= 0:
         return 0.0
-    if d >= v * v / a:
-        return d / v + v / a
-    return 2 * math.sqrt(d / a)
+    ramps = int(from_rest) + int(to_rest)
+    ramp_d = ramps * v * v / (2 * a)
+    if d >= ramp_d:
+        return d / v + ramps * v / (2 * a)
+    if ramps == 0:
+        return d / v
+    # never at top speed: a triangle (or half of one)
+    return ramps * math.sqrt(2 * d / ramps / a)
 
 
 @dataclass
@@ -84,7 +93,9 @@ def _lerp_pose(p0: Sequence[float], p1: Sequence[float], s: float) -> list[float
     linear, orientation along the shortest rotation)."""
     t0, t1 = pose_matrix(p0), pose_matrix(p1)
     rel = t0[:3, :3].T @ t1[:3, :3]
-    axis_angle = np.array(matrix_pose(np.block([[rel, np.zeros((3, 1))], [np.zeros((1, 3)), 1]]))[3:])
+    axis_angle = np.array(
+        matrix_pose(np.block([[rel, np.zeros((3, 1))], [np.zeros((1, 3)), 1]]))[3:]
+    )
     t = np.eye(4)
     t[:3, 3] = (1 - s) * t0[:3, 3] + s * t1[:3, 3]
     step = pose_matrix([0, 0, 0, *(axis_angle * s)])
@@ -162,6 +173,8 @@ class FakeArm:
         self._servers: list[socketserver.ThreadingTCPServer] = []
         self._stream_socks: list[socket.socket] = []
         self._closed = threading.Event()
+        self._owed = 0.0
+        self._blending = False
 
     # -- clock and state
     def now_s(self) -> float:
@@ -213,13 +226,23 @@ class FakeArm:
             time.sleep(0.005)
 
     def sleep(self, t_s: float) -> None:
-        self._wait(time.monotonic() + t_s / self.scale)
+        # at least 5 ms of real time (or t_s): a program's beats at a few hundred per second
+        # at most, whatever the scale
+        self._wait(time.monotonic() + max(t_s / self.scale, min(t_s, 0.005)))
 
     def frame(self) -> None:
-        time.sleep(max(0.002 / self.scale, 0.0005))
+        time.sleep(max(0.002 / self.scale, 0.001))
 
     def _wait(self, until: float) -> None:
+        """Until ``until`` (real time); waits under 2 ms are owed and slept together (a
+        sleep of microseconds takes far longer), so many short moves keep their pace."""
         prog = self.program
+        left = until - time.monotonic()
+        if 0 < left < 0.002:
+            self._owed += left
+            if self._owed < 0.002:
+                return
+            until, self._owed = time.monotonic() + self._owed, 0.0
         while (left := until - time.monotonic()) > 0:
             if prog is not None:
                 prog.check()
@@ -227,13 +250,20 @@ class FakeArm:
 
     def movej(self, q: list[float], a: float, v: float, r: float, line: int) -> None:
         d = max(abs(x - y) for x, y in zip(q, self.q, strict=True))
-        self._move("movej", line, trapezoid_s(d, v, a), q, None)
+        self._move("movej", line, self._time(d, v, a, r), q, None)
 
     def movel(self, pose: list[float], a: float, v: float, r: float, line: int) -> None:
         here = ur5e_fk(self.q, self.tcp)
         d = math.dist(here[:3], pose[:3])
         q = self.ik(pose, self.q)
-        self._move("movel", line, trapezoid_s(d, v, a), q, (here, pose))
+        self._move("movel", line, self._time(d, v, a, r), q, (here, pose))
+
+    def _time(self, d: float, v: float, a: float, r: float) -> float:
+        """A move's time: it starts at speed after a move that blends into it, and blends
+        (``r`` > 0) on into the next."""
+        t = trapezoid_s(d, v, a, from_rest=not self._blending, to_rest=r <= 0)
+        self._blending = r > 0
+        return t
 
     def _move(
         self,
@@ -306,6 +336,7 @@ class FakeArm:
         """What the script port does with a program's text: stops the one running,
         compiles this one and starts it (or records why it does not compile)."""
         self.stop_program()
+        self._blending = False
         try:
             prog = Program(text, self)
         except CompileError as e:

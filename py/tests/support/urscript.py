@@ -32,6 +32,7 @@ import math
 import re
 import socket
 import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Protocol
@@ -108,7 +109,7 @@ def tokens(text: str, line: int) -> list[tuple[str, str]]:
         if m is None or m.end() == pos:
             if text[pos:].strip() == "":
                 break
-            raise CompileError(line, f"cannot read {text[pos:pos + 20]!r}")
+            raise CompileError(line, f"cannot read {text[pos : pos + 20]!r}")
         kind = m.lastgroup
         assert kind is not None
         out.append((kind, m.group(kind)))
@@ -443,6 +444,8 @@ class Program:
         self.functions: dict[str, Block] = {}
         self.sockets: dict[str, _Socket] = {}
         self.outcome: str | None = None
+        self.ended_at: float | None = None
+        """When it stopped (``time.monotonic()``)."""
         self.stopped = threading.Event()
         self.critical = threading.RLock()
         self._threads: list[ThreadHandle] = []
@@ -508,7 +511,7 @@ class Program:
     def _end(self, outcome: str) -> None:
         with self._lock:
             if self.outcome is None:
-                self.outcome = outcome
+                self.outcome, self.ended_at = outcome, time.monotonic()
         self.stopped.set()
         for h in self._threads:
             h.killed.set()
@@ -519,7 +522,7 @@ class Program:
         """Stops every thread of the program (from outside)."""
         with self._lock:
             if self.outcome is None:
-                self.outcome = outcome
+                self.outcome, self.ended_at = outcome, time.monotonic()
         self.stopped.set()
         for h in self._threads:
             h.killed.set()
@@ -772,8 +775,6 @@ class _Socket:
 
     def read_floats(self, n: int, timeout_s: float, program: Program) -> list[float]:
         """``[count, values...]``, or ``[0, nan, ...]`` after a failed read or a timeout."""
-        import time
-
         fail = [0.0] + [math.nan] * n
         deadline = None if timeout_s <= 0 else time.monotonic() + timeout_s
         while True:
@@ -959,9 +960,10 @@ BUILTINS: dict[str, Callable[..., Any]] = {
     "pose_dist": lambda _p, a, b: math.dist(a[:3], b[:3]),
     "pose_trans": lambda _p, a, b: _matrix_pose(_pose_matrix(a) @ _pose_matrix(b)),
     "pose_inv": lambda _p, a: _matrix_pose(np.linalg.inv(_pose_matrix(a))),
-    "pose_add": lambda _p, a, b: Pose([x + y for x, y in zip(a[:3], b[:3], strict=True)] + list(
-        _matrix_pose(_pose_matrix(b) @ _pose_matrix(a))[3:]
-    )),  # fmt: skip
+    "pose_add": lambda _p, a, b: Pose(
+        [x + y for x, y in zip(a[:3], b[:3], strict=True)]
+        + list(_matrix_pose(_pose_matrix(b) @ _pose_matrix(a))[3:])
+    ),  # fmt: skip
     "pose_sub": lambda _p, a, b: Pose([x - y for x, y in zip(a, b, strict=True)]),
     "socket_open": _socket_open,
     "socket_send_line": _send_line,
@@ -983,8 +985,8 @@ BUILTINS: dict[str, Callable[..., Any]] = {
     "is_steady": lambda _p: True,
     "set_tcp": lambda p, pose: p.machine.set_tcp(list(pose)),
     "set_payload": lambda p, m, cog=None: p.machine.set_payload(float(m), cog),
-    "set_target_payload": lambda p, m, cog, inertia=None, transition_time=0: (
-        p.machine.set_payload(float(m), cog)
+    "set_target_payload": lambda p, m, cog, inertia=None, transition_time=0: p.machine.set_payload(
+        float(m), cog
     ),
     "set_tool_digital_out": lambda p, n, b: p.machine.set_digital_out(int(n), bool(b), True),
     "set_standard_digital_out": lambda p, n, b: p.machine.set_digital_out(int(n), bool(b), False),

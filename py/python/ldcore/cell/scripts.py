@@ -1,99 +1,136 @@
-"""Plays a run's URScript parts on both controllers through their Dashboard servers.
+"""Runs a run's URScript parts on both controllers as a controller runs programs: their text
+sent to its secondary interface.
 
-``python -m ldcore.cell scripts RUN_DIR --left IP --right IP [--remote-dir /programs/ld]``
+``python -m ldcore.cell scripts RUN_DIR --left IP --right IP [--resume]``
 
-``ld-cli run`` writes each arm's program in parts of at most 2,000 moves
-(``scripts/left.001.script``, ...) with a manifest, ``scripts/scripts.json``. This runner:
+``ld-cli run`` writes each arm's program in parts (``scripts/left.001.script``, ...) with a
+manifest, ``scripts/scripts.json``. This runner:
 
 1. reads the manifest and checks every part against it (there, in order, of its size and
    FNV-1a 64 hash, all of one run id and plan hash) before it sends anything;
-2. starts the handshake coordinator (:mod:`ldcore.sync`) in this process, on the address and
-   port the scripts name, accepting only the two controllers' addresses (``--no-coordinator``
-   if one already runs elsewhere);
-3. asks each controller's Dashboard server (TCP port 29999) that it is in remote control, its
-   robot mode ``RUNNING`` and its safety status ``NORMAL``;
-4. then per arm, both arms at once, for each part in turn: ``load <remote dir>/<file>``,
-   ``play``, polls ``programState`` and ``safetystatus`` until the program has stopped, checks
-   that the part reached its end (the coordinator got its ``part`` line, or ``bye`` for the
-   last) and that the arm is still ``NORMAL``, and goes on with the next part.
+2. asks each controller's Dashboard server (TCP 29999) ``PolyscopeVersion`` (5.6 or later:
+   ``is in remote control`` exists from 5.6, UR Client Library's G5 command table), ``is in
+   remote control`` (``true``), ``robotmode`` (``Robotmode: RUNNING``) and ``safetystatus``
+   (``Safetystatus: NORMAL``);
+3. starts the handshake coordinator (:mod:`ldcore.sync`) in this process, on the address and
+   port the scripts name, accepting only the two controllers' addresses, keeping its state
+   file ``RUN_DIR/sync_state.json``;
+4. per arm, both arms at once, part after part: sends the part's text to the controller's
+   secondary interface (TCP 30002, which compiles and runs a program sent as ``def`` in
+   column 1 to ``end`` in column 1, each line ending in ``\\n``: Universal Robots'
+   "Connecting to URControl"; a new program replaces the one running), knows it started by
+   its hello at the coordinator and ended by its end line (``part ...`` or ``bye``), waits
+   for ``programState`` to leave ``PLAYING``, and sends the next. The connection stays open
+   and is read all along (the controller streams its state on it, and "at least 79 bytes
+   have to be read from socket before closing"); the runner keeps the arm's actual joints
+   from it (JointData).
 
-Anything else — a refused command, a protective or other safety stop, a program that stopped
-before its end, the coordinator's fault, a lost Dashboard connection — sends ``stop`` to both
-arms and ends with one line naming the arm, the part and what was seen (exit 1).
+Every poll (``--poll``) asks both Dashboard servers ``safetystatus``, ``robotmode`` and
+``programState``. Anything but ``NORMAL``, ``RUNNING`` and ``PLAYING``/``STOPPED`` — a
+protective or other safety stop, a paused program — a coordinator fault (a program that
+stopped before its end, a lost link), a part that does not say hello within
+``--start-timeout``, or a lost connection sends ``stop`` to both arms and ends with one line
+naming the arm, the part and what was seen (exit 1).
 
-The files must be on the controllers first: the Dashboard server loads programs from the
-controller's own disk (its ``/programs`` folder), so copy ``scripts/`` there (``scp -r``) and
-give that folder as ``--remote-dir``. UR documents ``load`` for ``.urp`` programs; if your
-PolyScope refuses a ``.script`` file, make one ``.urp`` per part on the pendant (a program
-whose only node is a Script node of that file) with the same name, and give ``--suffix .urp``.
+**Resume** (``--resume``, after a stop: clear it on the pendant first): from the
+coordinator's state file, each arm that stopped in the middle of a part gets a recovery
+program and a resume part from ``ldcore.urscript_resume`` (its part's text, the count of
+windows it had finished, its actual joints): one arm at a time the recovery program is sent
+and followed to its end (the arm back along its verified path to where that window started;
+the other arm stands), then the coordinator starts from the state file (``--resume``) and both
+arms go on: the resume part (its position check at the window's start, a hello entering at
+that count, the rest of the part) and the parts after it. An arm whose part had ended goes
+on with the next part.
 
-This module uses the standard library only (importing :mod:`ldcore.cell` also loads NumPy).
-Tested here against fake Dashboard servers and simulated programs only.
+Standard library only, but for ``--resume`` (the native module). Tested against fake
+controllers (``py/tests/support/fake_ur.py``), never on URSim or a controller.
 """
 
 from __future__ import annotations
 
 import argparse
 import socket
+import struct
 import sys
 import threading
 import time
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from ldcore.errors import LdError, RunnerError
 from ldcore.sync import (
     ARMS,
     DEFAULT_PART_TIMEOUT_S,
-    DEFAULT_TIMEOUT_S,
+    STATE_FILE,
     Arm,
+    ArmProgress,
     Coordinator,
     LogWriter,
     Progress,
     ScriptRun,
     find_manifest,
+    read_manifest,
     read_run,
+    read_state,
     serve,
+    state_to_start,
 )
 
 DASHBOARD_PORT = 29999
+SCRIPT_PORT = 30002
+"""The secondary interface: takes URScript programs, streams the robot's state at 10 Hz."""
 DEFAULT_POLL_S = 0.2
+DEFAULT_START_TIMEOUT_S = 30.0
+"""How long a part may take from being sent to its hello (the controller compiles it)."""
+END_GRACE_S = 3.0
+"""How long after its end line a part's program may still show ``PLAYING``."""
+RECOVERY_TIMEOUT_S = 600.0
+MIN_POLYSCOPE = (5, 6)
 MAX_REPLY = 4096
+AT_RAD = 0.01
 
 Log = Callable[[str], None]
 
 
-class _CoordinatorFault(LdError):
-    """The in-process coordinator has latched a fault (its reason)."""
-
-
 @dataclass(frozen=True)
 class Part:
+    """One part of an arm's program, as the manifest lists it."""
+
     arm: Arm
     number: int
     of: int
     local: Path
-    remote: str
-    """What ``load`` is given."""
+    entry: int
+    """The count of finished windows it starts from (its hello's entry)."""
+    start_q: tuple[float, ...] | None
+    """The joints its position check expects."""
+
+    def text(self) -> str:
+        return self.local.read_text(encoding="latin-1")
 
 
-def plan_parts(
-    run_dir: Path, remote_dir: str | None = None, suffix: str | None = None
-) -> tuple[ScriptRun, dict[Arm, list[Part]]]:
-    """The run's parts per arm, checked against the manifest (``ValueError`` otherwise), and
-    the name each is loaded by on its controller."""
-    if find_manifest(run_dir) is None:
+def plan_parts(run_dir: Path) -> tuple[ScriptRun, dict[Arm, list[Part]]]:
+    """The run's parts per arm, checked against the manifest (``ValueError`` otherwise)."""
+    manifest = find_manifest(run_dir)
+    if manifest is None:
         raise ValueError(f"{run_dir}: no scripts.json (or scripts/scripts.json): run ld-cli run")
     run = read_run(run_dir)
+    m = read_manifest(manifest)
     parts: dict[Arm, list[Part]] = {}
     for arm in ARMS:
-        files = run.parts[arm]
-        parts[arm] = []
-        for n, path in enumerate(files, start=1):
-            name = path.name if suffix is None else path.stem + suffix
-            remote = f"{remote_dir.rstrip('/')}/{name}" if remote_dir else name
-            parts[arm].append(Part(arm, n, len(files), path, remote))
+        listed = m[arm]["parts"]
+        parts[arm] = [
+            Part(
+                arm,
+                n,
+                len(listed),
+                path,
+                int(p.get("entry", 0)),
+                tuple(map(float, p["start_q"])) if p.get("start_q") else None,
+            )
+            for n, (path, p) in enumerate(zip(run.parts[arm], listed, strict=True), start=1)
+        ]
     return run, parts
 
 
@@ -126,266 +163,416 @@ class Dashboard:
             pass
 
 
-def check_ready(arm: Arm, d: Dashboard) -> None:
-    """Remote control, robot mode RUNNING, safety NORMAL; ``RunnerError`` otherwise."""
+def check_ready(arm: Arm, d: Dashboard) -> str:
+    """PolyScope 5.6 or later, remote control, robot mode RUNNING, safety NORMAL; the
+    PolyScope version, or ``RunnerError``."""
+    reply = d.ask("PolyscopeVersion")  # "URSoftware 5.11.1.108318 (Oct 12 2021)"
+    words = reply.split()
+    version = words[1] if len(words) > 1 and words[0] == "URSoftware" else reply
+    try:
+        numbers = tuple(int(x) for x in version.split(".")[:2])
+    except ValueError:
+        numbers = ()
+    want = ".".join(map(str, MIN_POLYSCOPE))
+    if numbers < MIN_POLYSCOPE:
+        raise RunnerError(f"{arm}: PolyScope {reply!r}: the scripts route needs {want} or later")
     remote = d.ask("is in remote control")
+    if remote.startswith("could not understand"):
+        raise RunnerError(f"{arm}: {remote!r}: 'is in remote control' needs PolyScope {want}+")
     if remote.lower() != "true":
         raise RunnerError(f"{arm}: not in remote control ({remote!r}): switch it on the pendant")
     mode = d.ask("robotmode")
     if mode.upper() != "ROBOTMODE: RUNNING":
-        raise RunnerError(f"{arm}: robot mode {mode!r}, not RUNNING: power on, release brakes")
+        raise RunnerError(f"{arm}: {mode!r}, not RUNNING: power on and release the brakes")
     safety = d.ask("safetystatus")
     if safety.upper() != "SAFETYSTATUS: NORMAL":
         raise RunnerError(f"{arm}: {safety!r}, not NORMAL")
+    return version
+
+
+class Secondary:
+    """One controller's secondary interface: programs out; the state it streams, read all
+    the time, for the arm's actual joints and whether a program runs.
+
+    Packages (big-endian): ``int32 size`` (with itself), ``uint8 type`` (UR Client Library
+    ``primary/package_header.h``); ROBOT_STATE (16) is sub-packages of ``uint32 size``,
+    ``uint8 type`` (``primary_parser.h``): RobotModeData (0: ``uint64`` time, 7 ``bool``s of
+    which the 6th is ``isProgramRunning``; ``robot_mode_data.cpp``) and JointData (1: per
+    joint ``double q_actual, q_target, qd_actual``, 4 ``float``s, ``uint8`` mode;
+    ``joint_data.cpp``). Other packages are skipped by their size."""
+
+    def __init__(self, host: str, port: int = SCRIPT_PORT, timeout_s: float = 10.0) -> None:
+        self.host = host
+        self.sock = socket.create_connection((host, port), timeout=timeout_s)
+        self.q: tuple[float, ...] | None = None
+        self.program_running = False
+        self.closed: str | None = None
+        self.updated = threading.Condition()
+        self._thread = threading.Thread(target=self._read, daemon=True)
+        self._thread.start()
+
+    def _read(self) -> None:
+        buf = b""
+        self.sock.settimeout(None)
+        while True:
+            try:
+                data = self.sock.recv(65536)
+            except OSError as e:
+                self._close(f"connection lost ({e})")
+                return
+            if not data:
+                self._close("the controller closed the connection")
+                return
+            buf += data
+            while len(buf) >= 5:
+                size, kind = struct.unpack_from(">iB", buf)
+                if size < 5 or size > 1 << 20:
+                    self._close(f"not the secondary interface (a package of {size} bytes)")
+                    return
+                if len(buf) < size:
+                    break
+                if kind == 16:
+                    self._robot_state(buf[5:size])
+                buf = buf[size:]
+
+    def _robot_state(self, body: bytes) -> None:
+        pos = 0
+        while pos + 5 <= len(body):
+            size, kind = struct.unpack_from(">IB", body, pos)
+            if size < 5:
+                return
+            sub = body[pos + 5 : pos + size]
+            if kind == 0 and len(sub) >= 8 + 7:
+                self.program_running = bool(sub[8 + 5])
+            elif kind == 1 and len(sub) >= 6 * 41:
+                q = tuple(struct.unpack_from(">d", sub, j * 41)[0] for j in range(6))
+                with self.updated:
+                    self.q = q
+                    self.updated.notify_all()
+            pos += size
+
+    def _close(self, why: str) -> None:
+        with self.updated:
+            self.closed = why
+            self.updated.notify_all()
+
+    def joints(self, timeout_s: float = 5.0) -> tuple[float, ...]:
+        """The arm's latest actual joints (waits for the first); ``RunnerError`` without."""
+        with self.updated:
+            self.updated.wait_for(lambda: self.q is not None or self.closed, timeout_s)
+            if self.q is None:
+                raise RunnerError(f"{self.host}: no joint state from the secondary interface")
+            return self.q
+
+    def send_program(self, text: str) -> None:
+        data = text.encode("latin-1")
+        self.sock.sendall(data if data.endswith(b"\n") else data + b"\n")
+
+    def close(self) -> None:
+        try:
+            self.sock.close()
+        except OSError:
+            pass
+
+
+@dataclass
+class Program:
+    """A program to send: a part (or a resume of one) and what the coordinator hears of it."""
+
+    label: str
+    text: str
+    part: int
+    """The part whose hello and end it says (0: a recovery program, no handshake)."""
+
+
+@dataclass
+class _Arm:
+    queue: list[Program]
+    phase: str = "send"
+    since: float = 0.0
+    seen_playing: bool = False
+    state: str = ""
+    current: Program | None = None
+    played: list[str] = field(default_factory=list)
 
 
 class Runner:
-    """Plays both arms' parts in turn (see the module)."""
+    """Sends both arms' programs in turn and follows them (see the module)."""
 
     def __init__(
         self,
-        parts: dict[Arm, list[Part]],
+        queues: dict[Arm, list[Program]],
         dashboards: dict[Arm, Dashboard],
-        progress: Progress | None = None,
+        secondaries: dict[Arm, Secondary],
+        progress: Progress | None,
         poll_s: float = DEFAULT_POLL_S,
-        end_grace_s: float = 3.0,
-        start_grace_s: float = 10.0,
+        start_timeout_s: float = DEFAULT_START_TIMEOUT_S,
         log: Log = print,
     ) -> None:
-        self.parts = parts
+        self.arms = {arm: _Arm(list(queues[arm])) for arm in ARMS}
         self.dash = dashboards
+        self.sec = secondaries
         self.progress = progress
-        """The in-process coordinator's state, to check that each part reached its end."""
         self.poll_s = poll_s
-        self.end_grace_s = end_grace_s
-        """How long after its program stopped a part's end may take to reach the coordinator."""
-        self.start_grace_s = start_grace_s
-        """How long after ``play`` a program may still show ``STOPPED`` (not started yet)."""
+        self.start_timeout_s = start_timeout_s
         self.log = log
-        self.stopped = threading.Event()
         self.failure: str | None = None
-        self.played: dict[Arm, int] = dict.fromkeys(ARMS, 0)
-        """The last part each arm played to its end."""
-        self.current: dict[Arm, int] = dict.fromkeys(ARMS, 0)
-        """The part each arm plays (or played last)."""
-        self._lock = threading.Lock()
+
+    def fail(self, msg: str) -> RunnerError:
+        """Stops both arms (Dashboard ``stop``); the error to raise, with ``msg``."""
+        if self.failure is None:
+            self.failure = msg + "; both arms stopped"
+            self.log(f"STOP: {self.failure}")
+            for arm in ARMS:
+                try:
+                    self.log(f"{arm}: stop: {self.dash[arm].ask('stop')}")
+                except OSError as e:
+                    self.log(f"{arm}: stop not sent: {e}")
+        return RunnerError(self.failure)
+
+    def _where(self, arm: Arm) -> str:
+        cur = self.arms[arm].current
+        return f"{arm} {cur.label}" if cur is not None else f"{arm} (between programs)"
+
+    def poll(self, arm: Arm) -> str:
+        """Asks the arm's Dashboard server; its program state (``PLAYING``, ``STOPPED``); a
+        stop of any kind raises."""
+        d, a = self.dash[arm], self.arms[arm]
+        try:
+            safety = d.ask("safetystatus")
+            mode = d.ask("robotmode")
+            state = d.ask("programState")
+        except OSError as e:
+            raise self.fail(f"{self._where(arm)}: dashboard server: {e}") from None
+        if self.sec[arm].closed is not None:
+            raise self.fail(f"{self._where(arm)}: secondary interface: {self.sec[arm].closed}")
+        if safety.upper() != "SAFETYSTATUS: NORMAL":
+            raise self.fail(f"{self._where(arm)}: {safety} (program {state})")
+        if mode.upper() != "ROBOTMODE: RUNNING":
+            raise self.fail(f"{self._where(arm)}: {mode} (program {state})")
+        word = state.split()[0].upper() if state else ""
+        if word not in ("PLAYING", "STOPPED"):
+            raise self.fail(f"{self._where(arm)}: program state {state!r}")
+        a.state = word
+        return word
 
     def run(self) -> None:
-        """Both arms to the end; ``RunnerError`` with the first failure (both arms stopped)."""
-        for arm in ARMS:
-            try:
-                check_ready(arm, self.dash[arm])
-            except OSError as e:
-                raise RunnerError(f"{arm}: dashboard server: {e}") from None
-        threads = [threading.Thread(target=self._arm, args=(a,), daemon=True) for a in ARMS]
-        for t in threads:
-            t.start()
-        for t in threads:
-            t.join()
-        if self.failure is not None:
-            raise RunnerError(self.failure)
-
-    def _fail(self, msg: str) -> None:
-        with self._lock:
-            if self.failure is not None:
-                return
-            self.failure = msg + "; both arms stopped"
-            self.stopped.set()
-        self.log(f"STOP: {self.failure}")
-        for arm in ARMS:
-            try:
-                reply = self.dash[arm].ask("stop")
-                self.log(f"{arm}: stop: {reply}")
-            except OSError as e:
-                self.log(f"{arm}: stop not sent: {e}")
-
-    def _arm(self, arm: Arm) -> None:
-        d = self.dash[arm]
-        for part in self.parts[arm]:
-            if self.stopped.is_set():
-                return
-            where = f"{arm} part {part.number} of {part.of} ({part.local.name})"
-            self.current[arm] = part.number
-            try:
-                problem = self._play(d, part)
-            except OSError as e:
-                problem = f"dashboard server: {e}"
-            except _CoordinatorFault as e:
-                at = ", ".join(f"{a} in part {self.current[a]}" for a in ARMS)
-                self._fail(f"coordinator fault: {e} ({at})")
-                return
-            if problem is not None:
-                self._fail(f"{where}: {problem}")
-                return
-            if self.stopped.is_set():
-                return
-            self.played[arm] = part.number
-            self.log(f"{where} done")
-
-    def _play(self, d: Dashboard, part: Part) -> str | None:
-        """Loads, plays and follows one part: ``None`` when it reached its end, else why not."""
-        reply = d.ask(f"load {part.remote}")
-        if not reply.startswith("Loading program"):
-            return f"load {part.remote}: {reply!r}"
-        reply = d.ask("play")
-        if not reply.startswith("Starting program"):
-            return f"play: {reply!r}"
-        self.log(f"{part.arm}: playing part {part.number} of {part.of} ({part.remote})")
-        started, t_play = False, time.monotonic()
+        """Every program of both queues to its end; ``RunnerError`` (both arms stopped)."""
         while True:
-            if self.stopped.is_set():
-                return None
-            if self.progress is not None and self.progress.fault is not None:
-                raise _CoordinatorFault(self.progress.fault)
-            safety = d.ask("safetystatus")
-            if safety.upper() != "SAFETYSTATUS: NORMAL":
-                state = d.ask("programState")
-                return f"{safety} (program {state})"
-            state = d.ask("programState")
-            if state.upper().startswith("STOPPED"):
-                if started or time.monotonic() - t_play > self.start_grace_s:
-                    break
-                if self.progress is not None and self.progress.part[part.arm] >= part.number:
-                    break  # it ran (its hello reached the coordinator) between two polls
-            elif state.upper().startswith(("PLAYING", "PAUSED")):
-                started = True
-            else:
-                return f"program state {state!r}"
+            p = self.progress
+            if p is not None and p.fault is not None:
+                at = ", ".join(self._where(a) for a in ARMS)
+                raise self.fail(f"coordinator fault: {p.fault} ({at})")
+            for arm in ARMS:
+                self._step(arm, self.poll(arm))
+            if all(a.phase == "done" for a in self.arms.values()):
+                return
             time.sleep(self.poll_s)
-        safety = d.ask("safetystatus")
-        if safety.upper() != "SAFETYSTATUS: NORMAL":
-            return f"{safety} after the program stopped"
-        if self.progress is not None and not self._reached_end(part):
-            if self.progress.fault is not None:
-                raise _CoordinatorFault(self.progress.fault)
-            return "the program stopped before its end (no part line or bye at the coordinator)"
-        return None
 
-    def _reached_end(self, part: Part) -> bool:
-        """The coordinator has the part's end: the arm waits for its next part, or said bye."""
-        assert self.progress is not None
-        p = self.progress
+    def _step(self, arm: Arm, state: str) -> None:
+        a, p, now = self.arms[arm], self.progress, time.monotonic()
+        if a.phase == "send":
+            if not a.queue:
+                a.phase = "done"
+                return
+            a.current = a.queue.pop(0)
+            self.sec[arm].send_program(a.current.text)
+            a.phase, a.since, a.seen_playing = "starting", now, False
+            self.log(f"{arm}: sent {a.current.label}")
+            return
+        cur = a.current
+        assert cur is not None
+        a.seen_playing |= state == "PLAYING"
+        if a.phase == "starting":
+            started = (
+                p is None or cur.part == 0 or p.running(arm, cur.part) or p.ended(arm, cur.part)
+            )
+            if started:
+                a.phase = "running"
+            elif a.seen_playing and state == "STOPPED":
+                raise self.fail(f"{self._where(arm)}: the program stopped before its hello")
+            elif now - a.since > self.start_timeout_s:
+                raise self.fail(f"{self._where(arm)}: no hello within {self.start_timeout_s:g} s")
+        if a.phase == "running":
+            ended = p is None or cur.part == 0 or p.ended(arm, cur.part)
+            if ended:
+                a.phase, a.since = "ending", now
+        if a.phase == "ending" and (state != "PLAYING" or now - a.since > END_GRACE_S):
+            if state == "PLAYING":
+                self.log(f"{arm}: {cur.label} still PLAYING {END_GRACE_S:g} s after its end")
+            a.played.append(cur.label)
+            self.log(f"{arm}: {cur.label} done")
+            a.phase = "send"
 
-        def ended() -> bool:
-            if p.fault is not None:
-                return False
-            if part.number == part.of:
-                return part.arm in p.finished
-            return p.between.get(part.arm) == part.number + 1
 
-        with p.cond:
-            return p.cond.wait_for(ended, timeout=self.end_grace_s)
+def recover(
+    arm: Arm,
+    program: str,
+    target_q: Sequence[float],
+    runner: Runner,
+    timeout_s: float = RECOVERY_TIMEOUT_S,
+) -> None:
+    """Sends ``arm``'s recovery program and follows it until it has stopped with the arm
+    within ``AT_RAD`` of ``target_q``; ``RunnerError`` otherwise (both arms stopped)."""
+    runner.arms[arm].current = Program("recovery program", program, 0)
+    runner.sec[arm].send_program(program)
+    runner.log(f"{arm}: sent its recovery program")
+    t0, seen = time.monotonic(), False
+    while True:
+        for side in ARMS:  # the other arm stands: still NORMAL
+            runner.poll(side)
+        state = runner.arms[arm].state
+        seen |= state == "PLAYING" or runner.sec[arm].program_running
+        running = state == "PLAYING" or runner.sec[arm].program_running
+        if seen and not running:
+            break
+        waited = time.monotonic() - t0
+        if (not seen and waited > runner.start_timeout_s) or waited > timeout_s:
+            raise runner.fail(f"{arm} recovery program: did not {'end' if seen else 'start'}")
+        time.sleep(runner.poll_s)
+    q = runner.sec[arm].joints()
+    off = [j + 1 for j, (x, y) in enumerate(zip(q, target_q, strict=True)) if abs(x - y) > AT_RAD]
+    if off:
+        raise runner.fail(
+            f"{arm} recovery program: ended with joint {off[0]} "
+            f"{q[off[0] - 1] - target_q[off[0] - 1]:+.4f} rad from where its part resumes"
+        )
+    runner.arms[arm].current = None
+    runner.log(f"{arm}: back at the start of the window it resumes")
 
 
-def start_coordinator(
-    run: ScriptRun,
-    left: str,
-    right: str,
-    host: str | None = None,
-    port: int | None = None,
-    log: Log = print,
-    timeout_s: float = DEFAULT_TIMEOUT_S,
-    part_timeout_s: float = DEFAULT_PART_TIMEOUT_S,
-) -> tuple[Coordinator, Progress]:
-    """The run's handshake coordinator in this process (as ``python -m ldcore.sync --run``)."""
-    return serve(
-        host or run.host,
-        run.port if port is None else port,
-        left=left,
-        right=right,
-        run_id=run.ids.run_id,
-        plan_hash=run.ids.plan_hash,
-        timeout_s=timeout_s,
-        windows=run.windows,
-        parts={arm: len(run.parts[arm]) for arm in ARMS},
-        part_timeout_s=part_timeout_s,
-        log=log,
-    )
+def resume_queues(
+    parts: dict[Arm, list[Part]],
+    state: dict[Arm, ArmProgress],
+    joints: dict[Arm, tuple[float, ...]],
+) -> tuple[dict[Arm, list[Program]], dict[Arm, tuple[str, tuple[float, ...]]]]:
+    """What each arm runs on a resume from ``state``: its programs, and (an arm stopped in
+    the middle of a part) its recovery program and the joints it must end at."""
+    queues: dict[Arm, list[Program]] = {}
+    recoveries: dict[Arm, tuple[str, tuple[float, ...]]] = {}
+    for arm in ARMS:
+        a, own = state[arm], parts[arm]
+        if a.finished:
+            queues[arm] = []
+            continue
+        first = a.part + 1 if a.part == 0 or a.ended else a.part
+        queues[arm] = [part_program(p) for p in own[first - 1 :]]
+        if first == a.part and not a.ended:
+            import ldcore
+
+            part = own[a.part - 1]
+            r = ldcore.urscript_resume(part.text(), a.done, list(joints[arm]))
+            label = f"part {part.number} of {part.of} from window {a.done} (a resume)"
+            queues[arm][0] = Program(label, r["text"], part.number)
+            recoveries[arm] = (r["recovery"], tuple(r["start_q"]))
+    return queues, recoveries
+
+
+def part_program(p: Part) -> Program:
+    return Program(f"part {p.number} of {p.of} ({p.local.name})", p.text(), p.number)
 
 
 def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("run_dir", type=Path, help="run folder (its scripts/), or the scripts folder")
     ap.add_argument("--left", required=True, metavar="IP", help="the left controller's address")
     ap.add_argument("--right", required=True, metavar="IP", help="the right controller's address")
-    ap.add_argument(
-        "--remote-dir",
-        metavar="DIR",
-        help="where the parts are on the controllers (e.g. /programs/ld); default: by name",
-    )
-    ap.add_argument(
-        "--suffix",
-        help="load each part by this suffix instead of .script (e.g. .urp for wrapper programs)",
-    )
+    ap.add_argument("--resume", action="store_true", help="go on from the coordinator's state file")
     ap.add_argument("--dashboard-port", type=int, default=DASHBOARD_PORT)
+    ap.add_argument("--script-port", type=int, default=SCRIPT_PORT, help="secondary interface")
     ap.add_argument("--poll", type=float, default=DEFAULT_POLL_S, help="polling period (s)")
-    ap.add_argument(
-        "--no-coordinator",
-        action="store_true",
-        help="a coordinator (python -m ldcore.sync) already runs elsewhere",
-    )
+    ap.add_argument("--start-timeout", type=float, default=DEFAULT_START_TIMEOUT_S)
     ap.add_argument("--sync-host", help="coordinator: address to listen on (default the scripts')")
     ap.add_argument("--part-timeout", type=float, default=DEFAULT_PART_TIMEOUT_S)
 
 
 def main(args: argparse.Namespace, log: Log | None = None) -> int:
-    """0 when both arms played every part, 1 when stopped, 2 for bad input (nothing sent).
+    """0 when both arms ran every part, 1 when stopped, 2 for bad input (nothing sent).
 
     ``log`` defaults to a :class:`~ldcore.sync.LogWriter` on stderr: the coordinator runs in
     this process and logs every wait, so a stderr that blocks must not hold up its replies.
     """
     try:
-        run, parts = plan_parts(args.run_dir, args.remote_dir, args.suffix)
+        run, parts = plan_parts(args.run_dir)
+        state_path = run.folder / STATE_FILE
+        saved = read_state(state_path, run.ids) if args.resume else None
+        if saved is None:
+            state_to_start(run.ids, state_path, None)
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     if log is not None:
-        return _run(args, run, parts, log)
+        return _run(args, run, parts, saved, log)
     writer = LogWriter(sys.stderr)
     try:
-        return _run(args, run, parts, writer)
+        return _run(args, run, parts, saved, writer)
     finally:
         writer.close()
 
 
-def _run(args: argparse.Namespace, run: ScriptRun, parts: dict[Arm, list[Part]], log: Log) -> int:
-    server: Coordinator | None = None
-    progress: Progress | None = None
-    dashboards: dict[Arm, Dashboard] = {}
-    try:
-        if not args.no_coordinator:
-            try:
-                server, progress = start_coordinator(
-                    run,
-                    args.left,
-                    args.right,
-                    host=args.sync_host,
-                    log=log,
-                    part_timeout_s=args.part_timeout,
-                )
-            except (ValueError, OSError) as e:
-                print(f"error: coordinator: {e}", file=sys.stderr)
-                return 2
-        hosts: dict[Arm, str] = {"left": args.left, "right": args.right}
-        for arm, host in hosts.items():
-            try:
-                dashboards[arm] = Dashboard(host, args.dashboard_port)
-            except OSError as e:
-                print(f"error: {arm}: dashboard server {host}: {e}", file=sys.stderr)
-                return 2
-            log(f"{arm}: {dashboards[arm].greeting}")
-        counts = ", ".join(f"{a} {len(parts[a])}" for a in ARMS)
-        log(f"run {run.ids.run_id}: parts {counts}")
-        runner = Runner(parts, dashboards, progress, poll_s=args.poll, log=log)
+def _connect(
+    args: argparse.Namespace, hosts: dict[Arm, str]
+) -> tuple[dict[Arm, Dashboard], dict[Arm, Secondary]]:
+    dash: dict[Arm, Dashboard] = {}
+    sec: dict[Arm, Secondary] = {}
+    for arm, host in hosts.items():
         try:
-            runner.run()
-        except RunnerError as e:
-            print(f"stopped: {e}", file=sys.stderr)
-            return 1
-        print(f"done: every part played (left {len(parts['left'])}, right {len(parts['right'])})")
-        return 0
+            dash[arm] = Dashboard(host, args.dashboard_port)
+            sec[arm] = Secondary(host, args.script_port)
+        except OSError as e:
+            for c in (*dash.values(), *sec.values()):
+                c.close()
+            raise RunnerError(f"{arm}: controller {host}: {e}") from None
+    return dash, sec
+
+
+def _run(
+    args: argparse.Namespace,
+    run: ScriptRun,
+    parts: dict[Arm, list[Part]],
+    saved: dict[Arm, ArmProgress] | None,
+    log: Log,
+) -> int:
+    hosts: dict[Arm, str] = {"left": args.left, "right": args.right}
+    server: Coordinator | None = None
+    try:
+        dash, sec = _connect(args, hosts)
+    except RunnerError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    try:
+        for arm in ARMS:
+            log(f"{arm}: {dash[arm].greeting}; PolyScope {check_ready(arm, dash[arm])}")
+        if saved is None:
+            queues = {arm: [part_program(p) for p in parts[arm]] for arm in ARMS}
+            recoveries: dict[Arm, tuple[str, tuple[float, ...]]] = {}
+        else:
+            joints = {arm: sec[arm].joints() for arm in ARMS}
+            queues, recoveries = resume_queues(parts, saved, joints)
+        server, progress = serve(
+            args.sync_host or run.host, run.port, left=args.left, right=args.right,
+            run_id=run.ids.run_id, plan_hash=run.ids.plan_hash, windows=run.windows,
+            parts={arm: len(parts[arm]) for arm in ARMS}, part_timeout_s=args.part_timeout,
+            state_path=run.folder / STATE_FILE, resume=saved, log=log,
+        )  # fmt: skip
+        runner = Runner(queues, dash, sec, progress, args.poll, args.start_timeout, log)
+        for arm in ARMS:  # one arm at a time, the other standing
+            if arm in recoveries:
+                recover(arm, *recoveries[arm], runner)
+        counts = ", ".join(f"{a} {len(queues[a])}" for a in ARMS)
+        log(f"run {run.ids.run_id}: programs to send: {counts}")
+        runner.run()
+    except RunnerError as e:
+        print(f"stopped: {e}", file=sys.stderr)
+        return 1
+    except (ValueError, OSError, LdError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
     finally:
-        for d in dashboards.values():
-            d.close()
+        for c in (*dash.values(), *sec.values()):
+            c.close()
         if server is not None:
             server.shutdown()
             server.server_close()
+    done = {a: len(runner.arms[a].played) for a in ARMS}
+    print(f"done: every part ran (left {done['left']}, right {done['right']} programs)")
+    return 0
