@@ -384,8 +384,8 @@ def test_scripts_carry_the_handshake(run_folder: Path) -> None:
             assert ('ld_send("bye")' in text) == last, path.name
             # no open-loop waits in the program but the gripper's (the schedule holds the arm
             # in the slot for it); the link thread paces its beats
-            thread = text[text.index("  thread ld_link():") : text.index("  ld_send(str_cat(")]
-            main = text.replace(thread, "")
+            start = text.index("  thread ld_link():")
+            main = text[:start] + text[text.index("\n  end\n", start) :]
             sleeps = [ln for ln in main.splitlines() if "sleep(" in ln]
             assert all(ln.startswith("  sleep(0.5)  # the gripper ") for ln in sleeps), sleeps
             c = calls(text)
