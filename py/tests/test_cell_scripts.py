@@ -15,6 +15,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -314,3 +315,75 @@ def test_a_200_stroke_run_runs_end_to_end_in_parts(
     finally:
         for f in arms.values():
             f.close()
+
+
+@pytest.mark.parametrize(
+    ("spoil", "message"),
+    [
+        (lambda d: (d / "left.002.script").unlink(), "cannot read"),
+        (lambda d: (d / "right.001.script").write_text("def right():\nend\n"), "size or hash"),
+        (
+            lambda d: (d / "scripts.json").write_text(
+                (d / "scripts.json").read_text().replace('"part": 2', '"part": 5')
+            ),
+            "part 2 is missing",
+        ),
+        (lambda d: (d / "scripts.json").unlink(), "no scripts.json"),
+    ],
+)
+def test_a_bad_manifest_is_refused_before_anything_is_sent(
+    tmp_path: Path,
+    small_run: Path,
+    fakes: tuple[dict[str, FakeArm], int, int],
+    capsys: pytest.CaptureFixture[str],
+    spoil: object,
+    message: str,
+) -> None:
+    import shutil
+
+    arms, script, dash = fakes
+    run = tmp_path / "run"
+    shutil.copytree(small_run, run)
+    spoil(run / "scripts")  # type: ignore[operator]
+    assert runner.main(cli_args(run, script, dash), log=lambda _m: None) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1, err
+    for a in ARMS:
+        assert arms[a].programs == [] and arms[a].compile_errors == [], a
+
+
+class BlockingStderr:
+    """A stderr that takes text but blocks on flush until released (a stopped terminal)."""
+
+    def __init__(self) -> None:
+        self.release = threading.Event()
+        self.text: list[str] = []
+
+    def write(self, text: str) -> int:
+        self.text.append(text)
+        return len(text)
+
+    def flush(self) -> None:
+        self.release.wait()
+
+    def isatty(self) -> bool:
+        return False
+
+
+def test_a_blocked_stderr_never_holds_up_the_run(
+    small_run: Path, fakes: tuple[dict[str, FakeArm], int, int], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    arms, script, dash = fakes
+    run = read_run(small_run)
+    stderr = BlockingStderr()
+    monkeypatch.setattr("sys.stderr", stderr)
+    result: list[int] = []
+    args = cli_args(small_run, script, dash)
+    main = threading.Thread(target=lambda: result.append(runner.main(args)), daemon=True)
+    main.start()
+    # every part runs while stderr is blocked: the log (default: a LogWriter) waits
+    wait_until(lambda: all(len(arms[a].programs) == len(run.parts[a]) for a in ARMS), 60)
+    stderr.release.set()
+    main.join(timeout=60)
+    assert result == [0]
+    assert any("ldcore.sync" in t for t in stderr.text), "the log reached stderr in the end"

@@ -219,14 +219,10 @@ class RunIds:
 class ArmProgress:
     """Where one arm's program stands, as the state file keeps it."""
 
-    part: int = 0
-    """The part running, or the last that ran (0: none yet)."""
-    done: int = 0
-    """Its count of finished windows."""
-    ended: bool = False
-    """That part has ended (its ``part`` line came): the next part may connect."""
-    finished: bool = False
-    """The last part said ``bye``."""
+    part: int = 0  # the part running, or the last that ran (0: none yet)
+    done: int = 0  # its count of finished windows
+    ended: bool = False  # that part has ended (its ``part`` line came)
+    finished: bool = False  # the last part said ``bye``
 
 
 def read_state(path: Path, ids: RunIds) -> dict[Arm, ArmProgress]:
@@ -556,8 +552,7 @@ class Progress:
             self.cond.notify_all()
 
     def wait_until(self, cond: Callable[[], bool], timeout: float | None = None) -> bool:
-        """Waits (at most ``timeout`` s) until ``cond()`` holds or a fault latches; whether
-        ``cond()`` holds."""
+        """Waits (at most ``timeout`` s) until ``cond()`` or a fault; whether ``cond()``."""
         with self.cond:
             self.cond.wait_for(lambda: cond() or self.fault is not None, timeout=timeout)
             return cond()

@@ -509,6 +509,13 @@ def main(args: argparse.Namespace, log: Log | None = None) -> int:
         writer.close()
 
 
+def _close(dash: dict[Arm, Dashboard], sec: dict[Arm, Secondary]) -> None:
+    for d in dash.values():
+        d.close()
+    for s in sec.values():
+        s.close()
+
+
 def _connect(
     args: argparse.Namespace, hosts: dict[Arm, str]
 ) -> tuple[dict[Arm, Dashboard], dict[Arm, Secondary]]:
@@ -519,8 +526,7 @@ def _connect(
             dash[arm] = Dashboard(host, args.dashboard_port)
             sec[arm] = Secondary(host, args.script_port)
         except OSError as e:
-            for c in (*dash.values(), *sec.values()):
-                c.close()
+            _close(dash, sec)
             raise RunnerError(f"{arm}: controller {host}: {e}") from None
     return dash, sec
 
@@ -568,8 +574,7 @@ def _run(
         print(f"error: {e}", file=sys.stderr)
         return 2
     finally:
-        for c in (*dash.values(), *sec.values()):
-            c.close()
+        _close(dash, sec)
         if server is not None:
             server.shutdown()
             server.server_close()

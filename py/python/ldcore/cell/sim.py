@@ -324,7 +324,7 @@ class SimController:
             now = self.now_s()
             dt = now - m.start_s
             total = self._cum[-1]
-            fault = None
+            fault: ControllerError | None = None
             if self._k == self.faults.protective_stop_at and dt >= total / 2:
                 fault = ProtectiveStop(f"{self.side}: protective stop during motion {self._k}")
                 self._stopped = True
