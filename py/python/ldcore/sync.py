@@ -71,7 +71,7 @@ import tempfile
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any, Literal, TextIO
 
@@ -295,7 +295,7 @@ class Progress:
         resume: dict[Arm, ArmProgress] | None = None,
         link_timeout_s: float = DEFAULT_TIMEOUT_S,
     ) -> None:
-        self.arms = {arm: ArmProgress() for arm in ARMS} if resume is None else dict(resume)
+        self.arms = {arm: replace((resume or {}).get(arm, ArmProgress())) for arm in ARMS}
         self.windows, self.parts = windows, parts  # each arm's windows and parts, if known
         self.part_timeout_s, self.link_timeout_s = part_timeout_s, link_timeout_s
         self.ids, self.state_path = ids, state_path

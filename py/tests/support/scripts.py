@@ -1,5 +1,5 @@
-"""Script folders as ``ld-cli run`` writes them, cut down to what the coordinator and the
-Dashboard runner read."""
+"""Script folders as ``ld-cli run`` writes them, cut down to what the coordinator's
+``--run`` reads (the handshake variables, the ``ld_sync`` counts, the manifest)."""
 
 from __future__ import annotations
 

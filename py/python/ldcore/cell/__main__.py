@@ -100,7 +100,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--no-log", action="store_true", help="no flight recorder (cell_log.mcap)")
     scripts = sub.add_parser(
         "scripts",
-        help="play the run's URScript parts in turn through both Dashboard servers",
+        help="send the run's URScript parts to both controllers (port 30002) and follow them",
         description=scripts_runner.__doc__.split("\n")[0] if scripts_runner.__doc__ else None,
     )
     scripts_runner.add_arguments(scripts)
