@@ -34,8 +34,7 @@ from ldcore.cell.executor import STATE_FILE
 from ldcore.sync import ARMS, Arm
 from support.cli import run_cli_ok
 from support.scenes import astronaut_plan
-
-SCALE = 400.0  # simulated seconds per real second
+from support.sim import sim_pair
 
 
 @pytest.fixture(scope="module")
@@ -70,20 +69,6 @@ class KilledExecutor(Executor):
             killed = self.finished_steps >= self.after
         if killed:
             self.halt("executor killed (test)")
-
-
-def pair(seed: int, programs: RunPrograms, **faults: Faults) -> dict[Arm, SimController]:
-    """Both simulated arms, standing where the programs start."""
-    return {
-        side: SimController(
-            side,
-            time_scale=SCALE,
-            seed=seed * 2 + i,
-            faults=faults.get(side, Faults()),
-            q=list(programs[side].start_q),
-        )
-        for i, side in enumerate(ARMS)
-    }
 
 
 def draws(programs: RunPrograms, sims: dict[Arm, SimController]) -> dict[Arm, list[int]]:
@@ -174,7 +159,7 @@ def test_random_speeds_never_run_conflicting_windows_together(
     sched: ldcore.Schedule, programs: RunPrograms, tmp_path: Path, seed: int
 ) -> None:
     slow = {"left": Faults(slow=3.0)} if seed == 3 else {}
-    sims = pair(seed, programs, **slow)
+    sims = sim_pair(seed, programs, **slow)
     out = run(programs, sims, tmp_path)
     assert out.finished, out.fault
     assert overlaps(out, sched) == []
@@ -192,7 +177,7 @@ def test_without_the_waits_the_arms_run_together(
         for p in (programs.left, programs.right)
     )
     free = RunPrograms(left, right, digest="without waits")
-    out = run(free, pair(5, programs, left=Faults(slow=3.0)), tmp_path)
+    out = run(free, sim_pair(5, programs, left=Faults(slow=3.0)), tmp_path)
     assert out.finished
     assert overlaps(out, sched) != []
 
@@ -206,7 +191,7 @@ def test_protective_stop_then_resume_draws_every_stroke_once(
     motions = sum(1 for s in programs[side].steps if isinstance(s, Movej | Movel))
     at = rng.randrange(1, motions)
     kind = "disconnect_at" if seed == 14 else "protective_stop_at"
-    sims = pair(seed, programs, **{side: Faults(**{kind: at})})
+    sims = sim_pair(seed, programs, **{side: Faults(**{kind: at})})
     first = run(programs, sims, tmp_path)
     assert not first.finished
     assert first.fault is not None
@@ -221,7 +206,7 @@ def test_protective_stop_then_resume_draws_every_stroke_once(
 
 
 def test_killed_executor_resumes_from_its_state_file(programs: RunPrograms, tmp_path: Path) -> None:
-    sims = pair(21, programs)
+    sims = sim_pair(21, programs)
     total = sum(len(programs[side].steps) for side in ARMS)
     first = run(programs, sims, tmp_path, kill_after=total // 2)
     assert not first.finished
@@ -236,11 +221,11 @@ def test_killed_executor_resumes_from_its_state_file(programs: RunPrograms, tmp_
 def test_state_of_another_plan_is_refused(programs: RunPrograms, tmp_path: Path) -> None:
     (tmp_path / STATE_FILE).write_text(json.dumps({"program_hash": "x", "arms": {}}))
     with pytest.raises(CheckFailed, match="another plan"):
-        Executor(programs, pair(0, programs), tmp_path)
+        Executor(programs, sim_pair(0, programs), tmp_path)
 
 
 def test_check_refuses_a_controller_whose_kinematics_differ(programs: RunPrograms) -> None:
-    sims = pair(0, programs)
+    sims = sim_pair(0, programs)
     report = check_controllers(programs, sims)
     assert report["left"].fk_difference_mm < 0.01  # nominal DH agrees with our model
     sims["right"].calibration_offset_m = (0.0, 0.0012, 0.0)

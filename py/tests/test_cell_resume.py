@@ -33,8 +33,7 @@ from ldcore.cell.executor import STATE_FILE, Recovered
 from ldcore.cell.recovery import retrace
 from ldcore.sync import ARMS, Arm, other_arm
 from support.scenes import astronaut_plan
-
-SCALE = 400.0
+from support.sim import sim_pair
 
 
 @pytest.fixture(scope="module")
@@ -47,19 +46,6 @@ def programs(sched: ldcore.Schedule) -> RunPrograms:
     return RunPrograms.from_dicts({side: sched.program(side) for side in ARMS})
 
 
-def pair(seed: int, programs: RunPrograms, **faults: Faults) -> dict[Arm, SimController]:
-    return {
-        side: SimController(
-            side,
-            time_scale=SCALE,
-            seed=seed * 2 + i,
-            faults=faults.get(side, Faults()),
-            q=list(programs[side].start_q),
-        )
-        for i, side in enumerate(ARMS)
-    }
-
-
 def run(programs: RunPrograms, sims: dict[Arm, SimController], tmp: Path) -> Outcome:
     check_controllers(programs, sims)
     return Executor(programs, sims, tmp).run()
@@ -70,7 +56,7 @@ def motions(programs: RunPrograms, side: Arm) -> int:
 
 
 def test_an_arm_away_from_its_start_is_not_moved(programs: RunPrograms, tmp_path: Path) -> None:
-    sims = pair(0, programs)
+    sims = sim_pair(0, programs)
     sims["right"].jog([0, 0, 0.02, 0, 0, 0])
     out = run(programs, sims, tmp_path)
     assert not out.finished
@@ -78,7 +64,7 @@ def test_an_arm_away_from_its_start_is_not_moved(programs: RunPrograms, tmp_path
     assert out.fault.startswith("right: joint 3 (elbow) is +0.0200 rad from the program's start")
     assert sims["left"].log == [] and sims["right"].log == [], "an arm moved"
     # within 0.01 rad it runs
-    sims = pair(0, programs)
+    sims = sim_pair(0, programs)
     sims["right"].jog([0, 0, 0.009, 0, 0, 0])
     (tmp_path / STATE_FILE).unlink()
     assert run(programs, sims, tmp_path).finished
@@ -98,7 +84,7 @@ def test_a_fault_stops_the_other_arms_motion_at_once(
     rng = random.Random(seed)
     for _ in range(40):
         at = rng.randrange(1, motions(programs, "left"))
-        sims = pair(seed, programs, left=Faults(protective_stop_at=at))
+        sims = sim_pair(seed, programs, left=Faults(protective_stop_at=at))
         out = run(programs, sims, tmp_path)
         (tmp_path / STATE_FILE).unlink()
         assert out.fault is not None and out.fault.startswith("protective stop: left")
@@ -122,7 +108,7 @@ def test_a_resume_goes_back_along_its_path_one_arm_at_a_time(
     side = rng.choice(ARMS)
     for _ in range(40):
         at = rng.randrange(1, motions(programs, side))
-        sims = pair(seed, programs, **{side: Faults(protective_stop_at=at)})
+        sims = sim_pair(seed, programs, **{side: Faults(protective_stop_at=at)})
         first = run(programs, sims, tmp_path)
         other = other_arm(side)
         t = fault_time(sims, side)
@@ -166,7 +152,7 @@ def planned_span(programs: RunPrograms, side: Arm, rec: Recovered) -> tuple[floa
 
 def test_an_arm_moved_off_its_path_is_not_resumed(programs: RunPrograms, tmp_path: Path) -> None:
     at = motions(programs, "left") // 2
-    sims = pair(51, programs, left=Faults(protective_stop_at=at))
+    sims = sim_pair(51, programs, left=Faults(protective_stop_at=at))
     run(programs, sims, tmp_path)
     sims["left"].clear_stop()
     sims["left"].jog([0.05, 0, 0, 0, 0, 0])  # an operator moved it after the stop
@@ -197,7 +183,7 @@ def test_an_arm_moved_off_its_path_is_not_resumed(programs: RunPrograms, tmp_pat
 def test_the_model_check_takes_a_ur5e_as_ur5_or_ur5e(
     programs: RunPrograms, model: str, firmware: str, problem: str | None
 ) -> None:
-    sims = pair(0, programs)
+    sims = sim_pair(0, programs)
     sims["left"].model, sims["left"].firmware = model, firmware
     if problem is None:
         assert check_controllers(programs, sims)["left"].model == model
@@ -211,7 +197,7 @@ def test_the_model_check_takes_a_ur5e_as_ur5_or_ur5e(
 def test_the_payload_is_the_payload_steps_mass_and_centre_of_gravity(
     programs: RunPrograms, tmp_path: Path
 ) -> None:
-    sims = pair(0, programs)
+    sims = sim_pair(0, programs)
     check_controllers(programs, sims)
     first = programs["left"].first_payload()
     assert sims["left"].payload == (first.mass_kg, first.cog_m)

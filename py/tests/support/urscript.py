@@ -179,44 +179,32 @@ class _Parser:
         return self.i >= len(self.toks)
 
     def expr(self) -> Expr:
-        left = self.and_()
-        while self.at("or"):
-            self.take()
-            left = ("or", left, self.and_())
-        return left
+        return self.binary(0)
 
-    def and_(self) -> Expr:
-        left = self.not_()
-        while self.at("and"):
-            self.take()
-            left = ("and", left, self.not_())
-        return left
+    LEVELS: tuple[tuple[str, ...], ...] = (
+        ("or",),
+        ("and",),
+        ("not",),
+        ("==", "!=", "<", "<=", ">", ">="),
+        ("+", "-"),
+        ("*", "/", "%"),
+    )
+    """Operators from the loosest binding to the tightest."""
 
-    def not_(self) -> Expr:
-        if self.at("not"):
+    def binary(self, level: int) -> Expr:
+        if level == len(self.LEVELS):
+            return self.unary()
+        ops = self.LEVELS[level]
+        if ops == ("not",):
+            if self.at("not"):
+                self.take()
+                return ("not", self.binary(level))
+            return self.binary(level + 1)
+        left = self.binary(level + 1)
+        while (t := self.peek()) is not None and t[1] in ops and t[0] in ("op", "name"):
             self.take()
-            return ("not", self.not_())
-        return self.compare()
-
-    def compare(self) -> Expr:
-        left = self.sum()
-        while (t := self.peek()) and t[0] == "op" and t[1] in ("==", "!=", "<", "<=", ">", ">="):
-            self.take()
-            left = ("bin", t[1], left, self.sum())
-        return left
-
-    def sum(self) -> Expr:
-        left = self.product()
-        while (t := self.peek()) and t[0] == "op" and t[1] in ("+", "-"):
-            self.take()
-            left = ("bin", t[1], left, self.product())
-        return left
-
-    def product(self) -> Expr:
-        left = self.unary()
-        while (t := self.peek()) and t[0] == "op" and t[1] in ("*", "/", "%"):
-            self.take()
-            left = ("bin", t[1], left, self.unary())
+            right = self.binary(level + 1)
+            left = (t[1], left, right) if t[1] in ("and", "or") else ("bin", t[1], left, right)
         return left
 
     def unary(self) -> Expr:
