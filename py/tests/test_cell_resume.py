@@ -205,3 +205,24 @@ def test_the_payload_is_the_payload_steps_mass_and_centre_of_gravity(
     Executor(programs, sims, tmp_path).run()
     last = [s for s in programs["right"].steps if isinstance(s, Payload)][-1]
     assert sims["right"].payload == (last.mass_kg, last.cog_m)
+
+
+def test_an_arm_stopped_at_a_sync_step_or_finished_goes_on_where_it_stands(
+    programs: RunPrograms,
+) -> None:
+    prog = programs["left"]
+    sync = next(k for k, s in enumerate(prog.steps) if isinstance(s, Wait) and k > 5)
+    before = [s for s in prog.steps[:sync] if isinstance(s, Movej | Movel)][-1].q[-1]
+    r = retrace(prog, sync, before)
+    assert (r.moves, r.resume_step) == ((), sync)
+    end = [s for s in prog.steps if isinstance(s, Movej | Movel)][-1].q[-1]
+    r = retrace(prog, len(prog.steps), end)
+    assert (r.moves, r.resume_step) == ((), len(prog.steps))
+    with pytest.raises(ValueError, match="it was moved; jog it back there"):
+        retrace(prog, sync, [before[0] + 0.05, *before[1:]])
+    # in the middle of a motion: back to the start of its stretch
+    move = next(k for k in range(sync + 1, len(prog.steps)) if isinstance(prog.steps[k], Movel))
+    step = prog.steps[move]
+    assert isinstance(step, Movel)
+    r = retrace(prog, move, step.q[0])
+    assert r.moves and r.resume_step < move

@@ -124,8 +124,18 @@ def retrace(prog: ArmProgram, step: int, actual: Sequence[float]) -> Retrace:
     """The way back from ``actual`` (the arm stopped in step ``step``, the first it had not
     finished) along the program's path to the start of its stretch; ``ValueError`` naming
     the step and the joint when the arm is not on that step's path."""
-    start = stretch_start(prog, step)
     here = _state_before(prog, step)
+    if step >= len(prog.steps) or isinstance(prog.steps[step], Done | Wait):
+        # at a sync step (or the end): the arm stands where its next window starts
+        d = _segment_distance(actual, here, here)
+        if d > ON_PATH_RAD:
+            off = joint_off(actual, here, 0.0)
+            raise ValueError(
+                f"the arm is {d:.4f} rad from where it stopped at step {step} ({off}): it was "
+                "moved; jog it back there"
+            )
+        return Retrace((), here, min(step, len(prog.steps)), d)
+    start = stretch_start(prog, step)
     stations = [Station(here, None, "movej", 0.0, 0.0), *_stations(prog, step)]
     best, seg = _segment_distance(actual, here, here), 0
     for k in range(1, len(stations)):
