@@ -22,9 +22,10 @@ from pathlib import Path
 
 import pytest
 from ldcore.cell import scripts as runner
-from ldcore.sync import ARMS, read_run
+from ldcore.sync import ARMS, STATE_FORMAT, read_run
 from support.cli import run_cli_ok
 from support.fake_ur import FakeArm, Faults, fake_pair
+from support.native import hide_native
 from support.scenes import write_astronaut_npz
 
 RUN_ID = "5f0c6e2a9b1d4e7f8a3c2b1d0e9f8a7b"
@@ -387,3 +388,70 @@ def test_a_blocked_stderr_never_holds_up_the_run(
     main.join(timeout=60)
     assert result == [0]
     assert any("ldcore.sync" in t for t in stderr.text), "the log reached stderr in the end"
+
+
+def resume_state(run: Path, arms: dict[str, tuple[int, int, bool]]) -> None:
+    """A coordinator's state file of ``run`` that stopped with each arm at (part, done,
+    ended)."""
+    ids = read_run(run).ids
+    state = {
+        "format": STATE_FORMAT,
+        "run_id": ids.run_id,
+        "plan_hash": ids.plan_hash,
+        "arms": {
+            a: {"part": p, "done": d, "ended": e, "finished": False}
+            for a, (p, d, e) in arms.items()
+        },
+        "fault": "right: protective stop (test)",
+        "complete": False,
+    }
+    (run / "sync_state.json").write_text(json.dumps(state))
+
+
+def test_a_resume_after_a_part_ended_goes_on_with_the_next_part(
+    small_run: Path,
+    fakes: tuple[dict[str, FakeArm], int, int],
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    arms, script, dash = fakes
+    run = read_run(small_run)
+    manifest = json.loads((small_run / "scripts" / "scripts.json").read_text())
+    second = {a: manifest[a]["parts"][1] for a in ARMS}
+    resume_state(small_run, {a: (1, int(second[a]["entry"]), True) for a in ARMS})
+    for a in ARMS:  # both arms stand where part 1 ended, where part 2 starts
+        arms[a].q = list(second[a]["start_q"])
+    log: list[str] = []
+    code = runner.main(cli_args(small_run, script, dash, "--resume"), log=log.append)
+    assert code == 0, (capsys.readouterr().err, log[-20:], {a: arms[a].popups for a in ARMS})
+    for a in ARMS:
+        assert [p.name for p in arms[a].programs] == [
+            f"{a}_drawing_{k:03}" for k in range(2, len(run.parts[a]) + 1)
+        ], "part 1 is not sent again"
+        assert outcomes(arms[a]) == ["ended"] * (len(run.parts[a]) - 1), (a, arms[a].popups)
+    state = json.loads((small_run / "sync_state.json").read_text())
+    assert state["complete"] is True
+    assert {a: state["arms"][a]["done"] for a in ARMS} == run.windows
+
+
+def test_a_resume_inside_a_part_without_urscript_resume_is_refused_before_anything_is_sent(
+    small_run: Path,
+    fakes: tuple[dict[str, FakeArm], int, int],
+    capsys: pytest.CaptureFixture[str],
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    hide_native(monkeypatch, "urscript_resume")
+    arms, script, dash = fakes
+    manifest = json.loads((small_run / "scripts" / "scripts.json").read_text())
+    entry = {a: int(manifest[a]["parts"][1]["entry"]) for a in ARMS}
+    resume_state(small_run, {"left": (1, entry["left"], True), "right": (2, entry["right"], False)})
+    code = runner.main(cli_args(small_run, script, dash, "--resume"), log=lambda _m: None)
+    err = capsys.readouterr().err.strip()
+    assert code == 2, err
+    assert re.fullmatch(
+        rf"error: right stopped inside part 2 of \d+ \(after window {entry['right']}\): going on "
+        r"inside a part needs ldcore\.urscript_resume, which this build of ldcore does not have; "
+        r"nothing was sent",
+        err,
+    ), err
+    for a in ARMS:
+        assert arms[a].programs == [], a

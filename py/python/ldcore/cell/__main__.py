@@ -69,11 +69,19 @@ def saved_joints(state_file: Path) -> dict[str, list[float]]:
     return {s: list(map(float, v)) for s, v in q.items() if s in ARMS and len(v) == 6}
 
 
-def open_recorder(run_dir: Path, cell: Path | None) -> Recorder:
+def open_recorder(run_dir: Path, cell: Path | None) -> Recorder | None:
     """The flight recorder ``run_dir/cell_log.mcap`` (``ldcore.CellLog``); an earlier one is
-    kept under the next free ``cell_log.<n>.mcap``."""
+    kept under the next free ``cell_log.<n>.mcap``. A native module without ``CellLog``
+    records nothing: the run goes on without the file, saying so on stderr."""
     import ldcore
 
+    cell_log = getattr(ldcore, "CellLog", None)
+    if cell_log is None:
+        print(
+            f"no flight recorder: this build of ldcore has no CellLog, so no {LOG_FILE} is written",
+            file=sys.stderr,
+        )
+        return None
     path = run_dir / LOG_FILE
     if path.exists():
         n = 1
@@ -81,7 +89,7 @@ def open_recorder(run_dir: Path, cell: Path | None) -> Recorder:
             n += 1
         path.rename(run_dir / f"cell_log.{n}.mcap")
     given = ldcore.Cell.from_file(cell) if cell is not None else None
-    log: Recorder = ldcore.CellLog(path, given)
+    log: Recorder = cell_log(path, given)
     return log
 
 

@@ -461,7 +461,14 @@ def resume_queues(
             import ldcore
 
             part = own[a.part - 1]
-            r = ldcore.urscript_resume(part.text(), a.done, list(joints[arm]))
+            urscript_resume = getattr(ldcore, "urscript_resume", None)
+            if urscript_resume is None:
+                raise ValueError(
+                    f"{arm} stopped inside part {part.number} of {part.of} (after window "
+                    f"{a.done}): going on inside a part needs ldcore.urscript_resume, which "
+                    "this build of ldcore does not have; nothing was sent"
+                )
+            r = urscript_resume(part.text(), a.done, list(joints[arm]))
             label = f"part {part.number} of {part.of} from window {a.done} (a resume)"
             queues[arm][0] = Program(label, r["text"], part.number)
             recoveries[arm] = (r["recovery"], tuple(r["start_q"]))

@@ -109,6 +109,9 @@ class Motion:
 
 SAMPLE_HZ = 125.0
 """How often (in its own clock) the simulated controller's state is sampled."""
+MAX_SAMPLES_PER_REAL_S = 1250.0
+"""At most this many samples per real second: a simulation faster than ten times real time
+samples more sparsely in its own clock (recording keeps up with it)."""
 
 
 @dataclass
@@ -209,11 +212,18 @@ class SimController:
         with self._lock:
             return list(self._at(self.now_s()))
 
+    @property
+    def sample_period_s(self) -> float:
+        """The time between two samples in its clock: 1/``SAMPLE_HZ``, longer when the
+        simulation runs so fast that it would exceed ``MAX_SAMPLES_PER_REAL_S``."""
+        return max(1 / SAMPLE_HZ, self.time_scale / MAX_SAMPLES_PER_REAL_S)
+
     def samples(self) -> list[Sample]:
-        """Every 1/``SAMPLE_HZ`` s of its clock since the last call (the first call: now)."""
+        """Every ``sample_period_s`` of its clock since the last call (the first call: now)."""
+        period = self.sample_period_s
         with self._lock:
             now = self.now_s()
-            t = now if self._last_sample is None else self._last_sample + 1 / SAMPLE_HZ
+            t = now if self._last_sample is None else self._last_sample + period
             out = []
             while t <= now:
                 q = self._state_at(t)
@@ -223,7 +233,7 @@ class SimController:
                     Sample(t, q, None, tuple(ur5e_fk(q, self._tcp)), "RUNNING", safety, state)
                 )
                 self._last_sample = t
-                t += 1 / SAMPLE_HZ
+                t += period
             return out
 
     def _state_at(self, t: float) -> tuple[float, ...]:
