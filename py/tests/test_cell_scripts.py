@@ -21,7 +21,9 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+from ldcore.cell import Payload
 from ldcore.cell import scripts as runner
+from ldcore.cell.program import load_run
 from ldcore.sync import ARMS, STATE_FORMAT, read_run
 from support.cli import run_cli_ok
 from support.fake_ur import FakeArm, Faults, fake_pair
@@ -108,9 +110,19 @@ def test_the_parts_run_end_to_end_through_the_script_port(
         ]
         assert outcomes(arms[a]) == ["ended"] * len(run.parts[a]), (a, arms[a].popups)
         assert arms[a].popups == [] and arms[a].compile_errors == []
+        # each thread its own socket: the main program "ld", the link thread "ld_link"
+        assert [p.shared_sockets for p in arms[a].programs] == [[]] * len(run.parts[a]), a
     state = json.loads((small_run / "sync_state.json").read_text())
     assert state["complete"] is True, (state, log[-10:])
     assert {a: state["arms"][a]["done"] for a in ARMS} == run.windows
+    # one payload rule: the scripts end with the payload the executor's programs end with
+    executor = load_run(small_run)
+    for a in ARMS:
+        last = [s for s in executor[a].steps if isinstance(s, Payload)][-1]
+        mass, cog = arms[a].payload
+        assert cog is not None and cog != [0.0, 0.0, 0.0], a
+        assert mass == pytest.approx(last.mass_kg, abs=5e-4), a
+        assert cog == pytest.approx(list(last.cog_m), abs=5e-5), a
 
 
 def test_a_part_that_starts_away_from_its_joints_halts_and_stops_both(

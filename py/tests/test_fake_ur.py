@@ -1,7 +1,8 @@
 """The fake controllers the scripts route is tested against (``support.fake_ur``) hold to what
 UR documents: the URScript interpreter's semantics (``to_str``'s six decimals,
 ``socket_read_ascii_float``'s ``[0, nan]`` on a failed read or a time-out, threads and
-globals, ``halt``, a program that calls an unknown function not compiling), the script port
+globals, a socket used by a thread that did not open it noted, ``halt``, a program that
+calls an unknown function not compiling), the script port
 (a program replaces the running one; the state stream the runner reads joints from) and the
 Dashboard server's replies."""
 
@@ -111,6 +112,42 @@ def test_a_read_that_fails_or_times_out_gives_zero_and_nan(arm: FakeArm) -> None
         )
     assert prog.outcome == "ended", prog.outcome
     assert arm.messages == ["True 0.000000 nan", "False"]
+
+
+def test_a_socket_used_by_a_thread_that_did_not_open_it_is_noted(arm: FakeArm) -> None:
+    with socket.socket() as srv:
+        srv.bind(("127.0.0.1", 0))
+        srv.listen()
+        port = srv.getsockname()[1]
+        peers: list[socket.socket] = []
+
+        def accept() -> None:
+            for _ in range(3):
+                peers.append(srv.accept()[0])
+
+        threading.Thread(target=accept, daemon=True).start()
+        prog = run(
+            arm,
+            f"""  global sent = False
+  socket_open("127.0.0.1", {port}, "own")
+  socket_open("127.0.0.1", {port}, "shared")
+  thread other():
+    socket_open("127.0.0.1", {port}, "mine")
+    socket_send_line("a", "mine")
+    socket_send_line("b", "shared")
+    sent = True
+  end
+  h = run other()
+  while not sent:
+    sync()
+  end
+  socket_send_line("c", "own")
+""",
+        )
+        for p in peers:
+            p.close()
+    assert prog.outcome == "ended", prog.outcome
+    assert prog.shared_sockets == ["shared"]
 
 
 def test_a_program_that_calls_an_unknown_function_does_not_compile(arm: FakeArm) -> None:

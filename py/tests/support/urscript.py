@@ -22,7 +22,9 @@ Semantics as UR's manual gives them where it does (``socket_read_ascii_float`` r
 ``[count, values...]``, ``[0, nan, ...]`` on a failed read or a timeout; ``socket_send_line``
 returns whether it sent; ``socket_open`` gives up after 2 s; ``to_str`` writes floats with
 6 decimals); a variable a function or thread assigns that exists at program level is the
-program's (the globals of the generated programs), any other is local. Before it runs, a
+program's (the globals of the generated programs), any other is local. A socket read or
+written by a thread other than the one that opened it is noted (``Program.shared_sockets``:
+UR's own programs give each thread its own socket). Before it runs, a
 program is checked as a controller compiles it: every function it calls must be a built-in or
 one of its own, else it does not start (:class:`CompileError`)."""
 
@@ -431,6 +433,8 @@ class Program:
         self.globals: dict[str, Any] = {}
         self.functions: dict[str, Block] = {}
         self.sockets: dict[str, _Socket] = {}
+        self.shared_sockets: list[str] = []
+        """Sockets read or written by a thread other than the one that opened them."""
         self.outcome: str | None = None
         self.ended_at: float | None = None
         """When it stopped (``time.monotonic()``)."""
@@ -751,6 +755,9 @@ class _Socket:
         self.buf = b""
         self.closed = False
         self.lock = threading.Lock()
+        self.owner = threading.get_ident()
+        """The thread that opened it: UR's own programs read and write a socket from one
+        thread (external_control.urscript gives each thread its own)."""
 
     def send(self, data: bytes) -> bool:
         if self.closed:
@@ -835,7 +842,15 @@ def _socket_open(prog: Program, address: str, port: int, name: str = "socket_0")
 
 def _sock(prog: Program, name: str) -> _Socket | None:
     s = prog.sockets.get(name)
+    if s is not None:
+        _owned(prog, name, s)
     return None if s is None or s.closed else s
+
+
+def _owned(prog: Program, name: str, s: _Socket) -> None:
+    """Notes a socket used by a thread other than the one that opened it."""
+    if threading.get_ident() != s.owner and name not in prog.shared_sockets:
+        prog.shared_sockets.append(name)
 
 
 def _send_line(prog: Program, text: Any, name: str = "socket_0") -> bool:
@@ -854,6 +869,7 @@ def _read_ascii_float(
     s = prog.sockets.get(socket_name)
     if s is None:
         return [0.0] + [math.nan] * int(number)
+    _owned(prog, socket_name, s)
     return s.read_floats(int(number), float(timeout), prog)
 
 

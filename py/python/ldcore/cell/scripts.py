@@ -40,9 +40,10 @@ and followed to its end (the arm back along its verified path to where that wind
 the other arm stands), then the coordinator starts from the state file (``--resume``) and both
 arms go on: the resume part (its position check at the window's start, a hello entering at
 that count, the rest of the part) and the parts after it. An arm whose part had ended goes
-on with the next part.
+on with the next part. A native module without ``ldcore.urscript_resume`` cannot resume an
+arm inside a part: that resume is refused (exit 2) before anything is sent.
 
-Standard library only, but for ``--resume`` (the native module). Tested against fake
+Standard library only, but for ``--resume`` inside a part (the native module). Tested against fake
 controllers (``py/tests/support/fake_ur.py``), never on URSim or a controller.
 """
 
@@ -58,6 +59,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ldcore.cell.controller import MIN_POLYSCOPE, polyscope_version
 from ldcore.errors import LdError, RunnerError
 from ldcore.sync import (
     ARMS,
@@ -86,7 +88,6 @@ DEFAULT_START_TIMEOUT_S = 30.0
 END_GRACE_S = 3.0
 """How long after its end line a part's program may still show ``PLAYING``."""
 RECOVERY_TIMEOUT_S = 600.0
-MIN_POLYSCOPE = (5, 6)
 MAX_REPLY = 4096
 AT_RAD = 0.01
 
@@ -169,12 +170,9 @@ def check_ready(arm: Arm, d: Dashboard) -> str:
     reply = d.ask("PolyscopeVersion")  # "URSoftware 5.11.1.108318 (Oct 12 2021)"
     words = reply.split()
     version = words[1] if len(words) > 1 and words[0] == "URSoftware" else reply
-    try:
-        numbers = tuple(int(x) for x in version.split(".")[:2])
-    except ValueError:
-        numbers = ()
+    numbers = polyscope_version(version) or ()
     want = ".".join(map(str, MIN_POLYSCOPE))
-    if numbers < MIN_POLYSCOPE:
+    if numbers[:2] < MIN_POLYSCOPE:
         raise RunnerError(f"{arm}: PolyScope {reply!r}: the scripts route needs {want} or later")
     remote = d.ask("is in remote control")
     if remote.startswith("could not understand"):
@@ -447,7 +445,8 @@ def resume_queues(
     joints: dict[Arm, tuple[float, ...]],
 ) -> tuple[dict[Arm, list[Program]], dict[Arm, tuple[str, tuple[float, ...]]]]:
     """What each arm runs on a resume from ``state``: its programs, and (an arm stopped in
-    the middle of a part) its recovery program and the joints it must end at."""
+    the middle of a part) its recovery program and the joints it must end at; ``ValueError``
+    for an arm in the middle of a part when the native module has no ``urscript_resume``."""
     queues: dict[Arm, list[Program]] = {}
     recoveries: dict[Arm, tuple[str, tuple[float, ...]]] = {}
     for arm in ARMS:
