@@ -1,8 +1,9 @@
 """ldcore.cell's flight recorder as the executor feeds it: both arms' sampled joints and TCP
 at 125 Hz of the controllers' clock (TCP by forward kinematics of the joints), their robot,
 safety and program state when it changes, and every step, window release and fault as an
-event; and ``python -m ldcore.cell run`` with a native module that has no ``CellLog`` goes
-on without ``cell_log.mcap``, saying so. Simulated controllers, an in-memory recorder."""
+event; a simulated run's ``cell_log.mcap`` (through ``ldcore.CellLog``), the one before it
+kept; and ``python -m ldcore.cell run`` with a native module that has no ``CellLog`` goes on
+without ``cell_log.mcap``, saying so. Simulated controllers, an in-memory recorder."""
 
 from __future__ import annotations
 
@@ -144,3 +145,34 @@ def test_the_simulated_controllers_sample_at_125_hz_up_to_ten_times_real_time() 
     assert SimController("left", time_scale=10.0).sample_period_s == 1 / SAMPLE_HZ
     assert SimController("left", time_scale=1.0).sample_period_s == 1 / SAMPLE_HZ
     assert SimController("left", time_scale=400.0).sample_period_s == pytest.approx(0.32)
+
+
+def test_a_simulated_run_writes_cell_log_mcap_and_keeps_the_one_before(
+    plan: ldcore.Plan, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from mcap.reader import make_reader
+
+    plan.to_mcap(tmp_path / "plan.mcap")
+    folder = tmp_path / "run"
+    run_cli_ok("run", str(tmp_path / "plan.mcap"), "-o", str(folder))
+    argv = ["run", str(folder), "--simulate", "--time-scale", "400"]
+    assert cell_main.main(argv) == 0, capsys.readouterr().err
+    log = folder / cell_main.LOG_FILE
+    with open(log, "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        assert summary is not None and summary.statistics is not None
+        counts = {
+            c.topic: summary.statistics.channel_message_counts.get(c.id, 0)
+            for c in summary.channels.values()
+        }
+        events = [m.data for _s, _c, m in reader.iter_messages(topics=["/cell/events"])]
+    for side in ARMS:
+        assert counts[f"/{side}/actual/joint_states"] > 100, counts
+        assert counts[f"/{side}/actual/tcp"] == counts[f"/{side}/actual/joint_states"], counts
+    assert counts["/cell/state"] == 2, counts  # each arm's state once: it never changed
+    assert any(b"both programs finished" in e for e in events), events[-3:]
+    first = log.read_bytes()
+    assert cell_main.main(argv) == 0  # finished already: nothing moves, a new log
+    assert (folder / "cell_log.1.mcap").read_bytes() == first
+    assert log.exists() and log.read_bytes() != first

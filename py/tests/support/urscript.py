@@ -512,14 +512,7 @@ class Program:
 
     def stop(self, outcome: str = "stopped") -> None:
         """Stops every thread of the program (from outside)."""
-        with self._lock:
-            if self.outcome is None:
-                self.outcome, self.ended_at = outcome, time.monotonic()
-        self.stopped.set()
-        for h in self._threads:
-            h.killed.set()
-        for s in list(self.sockets.values()):
-            s.close()
+        self._end(outcome)
 
     def join(self, timeout: float | None = None) -> None:
         self._main_thread.join(timeout)
