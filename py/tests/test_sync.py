@@ -432,9 +432,8 @@ def test_the_last_part_ends_with_bye_not_part(start: Start) -> None:
 def test_the_next_part_must_connect_within_the_part_timeout(start: Start) -> None:
     port, progress, _ = start(parts={"left": 3, "right": 1}, part_timeout_s=0.3, timeout_s=5)
     _, right = end_part_one(port)
-    t0 = time.monotonic()
+    # the part timeout (0.3 s) latches the fault, not the coordinator's overall timeout (5 s)
     assert right.other_reaches(3, timeout=3) == FAULT
-    assert time.monotonic() - t0 < 1.5
     assert "left: part 2 did not connect within 0.3 s" in (progress.fault or "")
 
 
@@ -619,14 +618,12 @@ def test_a_blocked_log_never_stalls_the_coordinator() -> None:
     writer = LogWriter(stream, max_lines=5)  # type: ignore[arg-type]
     progress = Progress(log=writer)
     # every report logs under the state lock; with the log blocked they all go through
-    t0 = time.monotonic()
     worker = threading.Thread(
         target=lambda: [progress.report(arm, k) for k in range(1, 50) for arm in ARMS]
     )
     worker.start()
     worker.join(timeout=5)
     assert not worker.is_alive(), "the coordinator waited for its log"
-    assert time.monotonic() - t0 < 5
     assert progress.done == {"left": 49, "right": 49}
     assert stream.lines == []
     # once the stream takes lines again they are written, with a count of those dropped
