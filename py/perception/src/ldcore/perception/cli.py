@@ -10,6 +10,12 @@
                                 [--depth-sigma PX] [--max-side PX] [--json] [--quiet]
     python -m ldcore.perception models list [--models-dir DIR] [--json]
     python -m ldcore.perception models fetch NAME [NAME ...] [--models-dir DIR]
+    python -m ldcore.perception chart markers [--json]
+    python -m ldcore.perception chart measure PHOTO --layout LAYOUT.json [--json]
+
+``chart`` is the calibration chart's vision (:mod:`ldcore.perception.chart`): the ArUco
+markers' bits ``ld-cli pens chart`` draws, and the pens' colours measured from a photo of
+the chart for ``ld-cli pens measure``.
 
 Exit codes: 0 ok; 1 missing backend / package / weights (the message names the fix);
 2 bad input or arguments; 3 internal error; 130 interrupted. Errors are one line on stderr;
@@ -160,6 +166,39 @@ def _models_main(argv: Sequence[str], json_mode: bool) -> int:
     return 0
 
 
+def _chart_main(argv: Sequence[str], json_mode: bool) -> int:
+    """``chart markers`` and ``chart measure PHOTO --layout FILE``."""
+    from . import chart
+
+    p = _Parser(prog="python -m ldcore.perception chart", json_mode=json_mode)
+    sub = p.add_subparsers(dest="cmd", required=True)
+    mk = sub.add_parser("markers", help="the chart's ArUco markers' bits (JSON)")
+    mk.add_argument("--json", action="store_true")
+    me = sub.add_parser("measure", help="the pens' colours from a photo of the chart")
+    me.add_argument("photo")
+    me.add_argument("--layout", required=True, help="the chart's layout (JSON, from ld-cli)")
+    me.add_argument("--json", action="store_true")
+    me.add_argument("-q", "--quiet", action="store_true")
+    args = p.parse_args(argv)
+    if args.cmd == "markers":
+        print(
+            json.dumps({"ok": True, "dictionary": chart.DICTIONARY, "markers": chart.marker_bits()})
+        )
+        return 0
+    try:
+        with open(args.layout, encoding="utf-8") as f:
+            layout = json.load(f)
+    except (OSError, ValueError) as e:
+        raise BadInputError(f"cannot read the chart layout {args.layout}: {e}") from e
+    result = chart.measure(args.photo, layout)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        for pen in result["pens"]:
+            print(f"{pen['name']}: #{''.join(f'{c:02x}' for c in pen['rgb'])}")
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args_list = list(sys.argv[1:] if argv is None else argv)
     json_mode = "--json" in args_list
@@ -171,6 +210,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 warnings.simplefilter("ignore")
             if args_list and args_list[0] == "models":
                 return _models_main(args_list[1:], json_mode)
+            if args_list and args_list[0] == "chart":
+                return _chart_main(args_list[1:], json_mode)
             return _photo_main(args_list, json_mode)
     except SystemExit:
         raise
