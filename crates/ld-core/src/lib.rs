@@ -49,6 +49,7 @@ pub mod alternatives;
 pub mod artifacts;
 pub mod atomic;
 pub mod cell_order;
+pub mod chart;
 pub mod color;
 pub mod comparison;
 pub mod coverage;
