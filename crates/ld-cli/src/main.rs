@@ -8,6 +8,7 @@ mod eval_cmd;
 mod export_cmd;
 mod limit_args;
 mod outdir;
+mod pens_cmd;
 mod perception;
 mod plan_cmd;
 mod progress;
@@ -54,6 +55,8 @@ enum Command {
     Eval(eval_cmd::EvalArgs),
     /// Plan a scene in every order over the same strokes and compare them (table, plot, contact sheet).
     Compare(compare_cmd::CompareArgs),
+    /// Pens: a pen file's calibration chart, and its colours measured from a photo of it.
+    Pens(pens_cmd::PensArgs),
 }
 
 /// An error the user can fix: printed as one line, exit code 2.
@@ -112,6 +115,7 @@ fn main() -> ExitCode {
         Command::Run(args) => run_cmd::run_run(&args, interactive),
         Command::Eval(args) => eval_cmd::run_eval(&args, interactive),
         Command::Compare(args) => compare_cmd::run_compare(&args, interactive),
+        Command::Pens(args) => pens_cmd::run_pens(&args, interactive),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

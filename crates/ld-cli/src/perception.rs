@@ -2,6 +2,7 @@
 //! with a timeout. The interpreter comes from `--python`, `LD_PYTHON`, or the project's
 //! virtual environment (`.venv` beside the checkout or the working folder), else `python3`.
 
+use std::ffi::OsString;
 use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -90,8 +91,10 @@ fn project_roots() -> Vec<PathBuf> {
     roots
 }
 
-fn interpreter(args: &PerceptionArgs) -> PathBuf {
-    if let Some(p) = &args.python {
+/// The interpreter: `given` (`--python`), else `LD_PYTHON`, else a project's `.venv`, else
+/// `python3`.
+pub fn interpreter(given: Option<&PathBuf>) -> PathBuf {
+    if let Some(p) = given {
         return p.clone();
     }
     if let Some(p) = std::env::var_os("LD_PYTHON").filter(|p| !p.is_empty()) {
@@ -125,13 +128,8 @@ pub fn perceive(
     interactive: bool,
 ) -> anyhow::Result<serde_json::Value> {
     check_timeout(args)?;
-    let python = interpreter(args);
-    let mut cmd = Command::new(&python);
-    cmd.args(["-m", "ldcore.perception"])
-        .arg(photo)
-        .arg("-o")
-        .arg(scene_out);
-    cmd.args([
+    let mut argv: Vec<OsString> = vec![photo.into(), "-o".into(), scene_out.into()];
+    for a in [
         "--seg",
         &args.seg,
         "--depth",
@@ -140,114 +138,21 @@ pub fn perceive(
         &args.device,
         "--json",
         "--quiet",
-    ]);
+    ] {
+        argv.push(a.into());
+    }
     if let Some(m) = &args.models_dir {
-        cmd.arg("--models-dir").arg(m);
+        argv.push("--models-dir".into());
+        argv.push(m.into());
     }
-    // A development checkout: make its `ldcore` bindings and the sidecar (the separate
-    // distribution in py/perception) importable without installing them.
-    if let Some(root) = project_roots().into_iter().find(|r| {
-        r.join("py/perception/src/ldcore/perception/__init__.py")
-            .is_file()
-    }) {
-        let mut paths = vec![root.join("py/perception/src"), root.join("py/python")];
-        if let Some(old) = std::env::var_os("PYTHONPATH") {
-            paths.extend(std::env::split_paths(&old));
-        }
-        cmd.env(
-            "PYTHONPATH",
-            std::env::join_paths(paths).context("PYTHONPATH")?,
-        );
-    }
-    cmd.stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped());
-    let mut child = cmd.spawn().map_err(|e| {
-        anyhow!(
-            "cannot start the perception sidecar with Python '{}': {e} (set --python or LD_PYTHON, or run `make venv`)",
-            python.display()
-        )
-    })?;
-    let mut out_pipe = child.stdout.take().context("sidecar stdout")?;
-    let mut err_pipe = child.stderr.take().context("sidecar stderr")?;
-    let out_reader = std::thread::spawn(move || {
-        let mut s = String::new();
-        let _ = out_pipe.read_to_string(&mut s);
-        s
-    });
-    let err_reader = std::thread::spawn(move || {
-        let mut s = String::new();
-        let _ = err_pipe.read_to_string(&mut s);
-        s
-    });
-    let spinner = crate::progress::spinner(interactive, "perception");
-    let deadline = Instant::now() + Duration::from_secs_f64(args.perception_timeout_s);
-    let status = loop {
-        if let Some(status) = child
-            .try_wait()
-            .context("waiting for the perception sidecar")?
-        {
-            break status;
-        }
-        if Instant::now() >= deadline {
-            let _ = child.kill();
-            let _ = child.wait();
-            let _ = std::fs::remove_file(scene_out);
-            return Err(fault(format!(
-                "still running after {} s, killed (raise --perception-timeout-s)",
-                args.perception_timeout_s
-            )));
-        }
-        spinner.tick();
-        // Short: the sidecar's end is noticed within 5 ms.
-        std::thread::sleep(Duration::from_millis(5));
+    let call = SidecarCall {
+        python: interpreter(args.python.as_ref()),
+        timeout_s: args.perception_timeout_s,
+        spinner: "perception",
+        bad_input: "perception: ",
+        cleanup: Some(scene_out),
     };
-    spinner.finish_and_clear();
-    let stdout = out_reader.join().unwrap_or_default();
-    let stderr = err_reader.join().unwrap_or_default();
-    let message = stderr
-        .lines()
-        .rev()
-        .find(|l| !l.trim().is_empty())
-        .map(|l| {
-            l.trim()
-                .trim_start_matches("ldcore.perception: ")
-                .trim_start_matches("error: ")
-                .to_string()
-        })
-        .unwrap_or_else(|| format!("exit status {status}"));
-    match status.code() {
-        Some(0) => {}
-        Some(2) => return Err(BadInput(format!("perception: {message}")).into()),
-        _ if stderr.contains("No module named ldcore")
-            || stderr.contains("No module named 'ldcore'") =>
-        {
-            return Err(anyhow!(
-                "Python '{}' has no ldcore package (pip install ./py, or run from the checkout after `make venv`)",
-                python.display()
-            ));
-        }
-        Some(code) => {
-            let _ = std::fs::remove_file(scene_out);
-            return Err(fault(format!("failed with exit code {code}: {message}")));
-        }
-        None => {
-            let _ = std::fs::remove_file(scene_out);
-            return Err(fault(format!("crashed ({status}): {message}")));
-        }
-    }
-    let Some(summary) = stdout
-        .lines()
-        .rev()
-        .find_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
-        .filter(serde_json::Value::is_object)
-    else {
-        let _ = std::fs::remove_file(scene_out);
-        let shown: String = stdout.trim().chars().take(60).collect();
-        return Err(fault(format!(
-            "exited cleanly but printed no JSON summary (stdout: {shown:?})"
-        )));
-    };
+    let summary = call.run(&argv, interactive)?;
     if !scene_out.is_file() {
         return Err(fault(format!(
             "exited cleanly but wrote no {}",
@@ -255,4 +160,137 @@ pub fn perceive(
         )));
     }
     Ok(summary)
+}
+
+/// One run of `python -m ldcore.perception ARGS…`: which interpreter, how long it may take,
+/// the spinner's label, what a bad-input message (exit 2) starts with, and a file to remove
+/// when it fails.
+#[derive(Debug)]
+pub struct SidecarCall<'a> {
+    pub python: PathBuf,
+    pub timeout_s: f64,
+    pub spinner: &'a str,
+    pub bad_input: &'a str,
+    pub cleanup: Option<&'a Path>,
+}
+
+impl SidecarCall<'_> {
+    /// Runs the sidecar with `argv` after `-m ldcore.perception`; returns the JSON summary
+    /// (the last JSON object on stdout). Exit 2 is the user's bad input ([`BadInput`], its
+    /// one line); any other failure is a [`SidecarFault`].
+    pub fn run(&self, argv: &[OsString], interactive: bool) -> anyhow::Result<serde_json::Value> {
+        let python = &self.python;
+        let cleanup = || {
+            if let Some(p) = self.cleanup {
+                let _ = std::fs::remove_file(p);
+            }
+        };
+        let mut cmd = Command::new(python);
+        cmd.args(["-m", "ldcore.perception"]).args(argv);
+        // A development checkout: make its `ldcore` bindings and the sidecar (the separate
+        // distribution in py/perception) importable without installing them.
+        if let Some(root) = project_roots().into_iter().find(|r| {
+            r.join("py/perception/src/ldcore/perception/__init__.py")
+                .is_file()
+        }) {
+            let mut paths = vec![root.join("py/perception/src"), root.join("py/python")];
+            if let Some(old) = std::env::var_os("PYTHONPATH") {
+                paths.extend(std::env::split_paths(&old));
+            }
+            cmd.env(
+                "PYTHONPATH",
+                std::env::join_paths(paths).context("PYTHONPATH")?,
+            );
+        }
+        cmd.stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped());
+        let mut child = cmd.spawn().map_err(|e| {
+            anyhow!(
+                "cannot start the perception sidecar with Python '{}': {e} (set --python or LD_PYTHON, or run `make venv`)",
+                python.display()
+            )
+        })?;
+        let mut out_pipe = child.stdout.take().context("sidecar stdout")?;
+        let mut err_pipe = child.stderr.take().context("sidecar stderr")?;
+        let out_reader = std::thread::spawn(move || {
+            let mut s = String::new();
+            let _ = out_pipe.read_to_string(&mut s);
+            s
+        });
+        let err_reader = std::thread::spawn(move || {
+            let mut s = String::new();
+            let _ = err_pipe.read_to_string(&mut s);
+            s
+        });
+        let spinner = crate::progress::spinner(interactive, self.spinner);
+        let deadline = Instant::now() + Duration::from_secs_f64(self.timeout_s);
+        let status = loop {
+            if let Some(status) = child
+                .try_wait()
+                .context("waiting for the perception sidecar")?
+            {
+                break status;
+            }
+            if Instant::now() >= deadline {
+                let _ = child.kill();
+                let _ = child.wait();
+                cleanup();
+                return Err(fault(format!(
+                    "still running after {} s, killed (raise --perception-timeout-s)",
+                    self.timeout_s
+                )));
+            }
+            spinner.tick();
+            // Short: the sidecar's end is noticed within 5 ms.
+            std::thread::sleep(Duration::from_millis(5));
+        };
+        spinner.finish_and_clear();
+        let stdout = out_reader.join().unwrap_or_default();
+        let stderr = err_reader.join().unwrap_or_default();
+        let message = stderr
+            .lines()
+            .rev()
+            .find(|l| !l.trim().is_empty())
+            .map(|l| {
+                l.trim()
+                    .trim_start_matches("ldcore.perception: ")
+                    .trim_start_matches("error: ")
+                    .to_string()
+            })
+            .unwrap_or_else(|| format!("exit status {status}"));
+        match status.code() {
+            Some(0) => {}
+            Some(2) => return Err(BadInput(format!("{}{message}", self.bad_input)).into()),
+            _ if stderr.contains("No module named ldcore")
+                || stderr.contains("No module named 'ldcore'") =>
+            {
+                return Err(anyhow!(
+                    "Python '{}' has no ldcore package (pip install ./py, or run from the checkout after `make venv`)",
+                    python.display()
+                ));
+            }
+            Some(code) => {
+                cleanup();
+                return Err(fault(format!("failed with exit code {code}: {message}")));
+            }
+            None => {
+                cleanup();
+                return Err(fault(format!("crashed ({status}): {message}")));
+            }
+        }
+        let Some(summary) = stdout
+            .lines()
+            .rev()
+            .find_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+            .filter(serde_json::Value::is_object)
+        else {
+            cleanup();
+            let shown: String = stdout.trim().chars().take(60).collect();
+            return Err(fault(format!(
+                "exited cleanly but printed no JSON summary (stdout: {shown:?})"
+            )));
+        };
+        Ok(summary)
+    }
 }

@@ -227,7 +227,7 @@ impl ParamArgs {
 
 /// `~/…` with the home folder in place of `~` (for `--pens ~/.vpype.toml:NAME` where the
 /// shell left the `~`).
-fn expand_home(spec: &str) -> String {
+pub(crate) fn expand_home(spec: &str) -> String {
     match (spec.strip_prefix("~/"), std::env::var_os("HOME")) {
         (Some(rest), Some(home)) => Path::new(&home).join(rest).display().to_string(),
         _ => spec.to_string(),
