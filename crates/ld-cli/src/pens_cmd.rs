@@ -56,6 +56,20 @@ pub struct SidecarArgs {
     pub sidecar_timeout_s: f64,
 }
 
+/// What both subcommands take: the paper, the sidecar, `--json`.
+#[derive(Debug, Args)]
+pub struct ChartOptions {
+    /// The sheet the chart is drawn on, e.g. 160x200mm, 21x29.7cm (default: the cell's
+    /// canvas, 160x200mm); `pens measure` needs the one `pens chart` was given.
+    #[arg(long, value_name = "WxH")]
+    pub paper: Option<String>,
+    #[command(flatten)]
+    pub sidecar: SidecarArgs,
+    /// Print a JSON summary on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
 /// `ld-cli pens chart PENS -o DIR`.
 #[derive(Debug, Args)]
 pub struct ChartArgs {
@@ -65,15 +79,8 @@ pub struct ChartArgs {
     /// Output folder (chart.svg, chart.png).
     #[arg(short = 'o', long = "out")]
     pub out: PathBuf,
-    /// The sheet the chart is drawn on, e.g. 160x200mm, 21x29.7cm (default: the cell's
-    /// canvas, 160x200mm). Give `pens measure` the same.
-    #[arg(long, value_name = "WxH")]
-    pub paper: Option<String>,
     #[command(flatten)]
-    pub sidecar: SidecarArgs,
-    /// Print a JSON summary on stdout.
-    #[arg(long)]
-    pub json: bool,
+    pub options: ChartOptions,
 }
 
 /// `ld-cli pens measure PHOTO --pens PENS -o measured.toml`.
@@ -87,16 +94,10 @@ pub struct MeasureArgs {
     /// The pen file to write, with the measured colours.
     #[arg(short = 'o', long = "out")]
     pub out: PathBuf,
-    /// The sheet the chart was made for (as given to `pens chart`; default 160x200mm).
-    #[arg(long, value_name = "WxH")]
-    pub paper: Option<String>,
     #[command(flatten)]
-    pub sidecar: SidecarArgs,
+    pub options: ChartOptions,
     #[command(flatten)]
     pub limits: LimitArgs,
-    /// Print a JSON summary on stdout.
-    #[arg(long)]
-    pub json: bool,
 }
 
 /// Runs `ld-cli pens …`.
@@ -191,8 +192,8 @@ fn marker_bits(args: &SidecarArgs, interactive: bool) -> anyhow::Result<[MarkerB
 }
 
 fn run_chart(args: &ChartArgs, interactive: bool) -> anyhow::Result<()> {
-    let (pens, layout) = pens_and_layout(&args.pens, args.paper.as_deref())?;
-    let bits = marker_bits(&args.sidecar, interactive)?;
+    let (pens, layout) = pens_and_layout(&args.pens, args.options.paper.as_deref())?;
+    let bits = marker_bits(&args.options.sidecar, interactive)?;
     let staging = Staging::new(&args.out)?;
     chart::write_chart(
         &layout,
@@ -215,7 +216,7 @@ fn run_chart(args: &ChartArgs, interactive: bool) -> anyhow::Result<()> {
                     "side_mm": layout.markers.first().map_or(0.0, |m| m.rect.w_mm)},
         "png_px_per_mm": chart::PNG_PX_PER_MM,
     });
-    if args.json {
+    if args.options.json {
         print_json(&summary);
     } else {
         eprintln!(
@@ -249,7 +250,7 @@ fn measured_colours(
         .ok_or_else(|| broken("no pens".into()))?;
     if list.len() != layout.pens.len() {
         return Err(broken(format!(
-            "{} pens for {}",
+            "measured {} of the chart's {} pens",
             list.len(),
             layout.pens.len()
         )));
@@ -269,7 +270,7 @@ fn measured_colours(
 }
 
 fn run_measure(args: &MeasureArgs, interactive: bool) -> anyhow::Result<()> {
-    let (pens, layout) = pens_and_layout(&args.pens, args.paper.as_deref())?;
+    let (pens, layout) = pens_and_layout(&args.pens, args.options.paper.as_deref())?;
     photo::check_photo(&args.photo, &args.limits.limits())?;
     if args.out.is_dir() {
         return Err(BadInput(format!(
@@ -298,7 +299,7 @@ fn run_measure(args: &MeasureArgs, interactive: bool) -> anyhow::Result<()> {
         "--json".into(),
         "--quiet".into(),
     ];
-    let reply = sidecar(&args.sidecar, "measuring")?.run(&argv, interactive)?;
+    let reply = sidecar(&args.options.sidecar, "measuring")?.run(&argv, interactive)?;
     let (measured, paper) = measured_colours(&reply, &layout)?;
     let photo_name = file_name(&args.photo);
     let header = format!(
@@ -329,7 +330,7 @@ fn run_measure(args: &MeasureArgs, interactive: bool) -> anyhow::Result<()> {
         "markers": reply["markers"],
         "reprojection_px": reply["reprojection_px"],
     });
-    if args.json {
+    if args.options.json {
         print_json(&summary);
     } else {
         for r in &rows {

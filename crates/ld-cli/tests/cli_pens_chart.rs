@@ -11,8 +11,9 @@
 mod common;
 
 use std::path::{Path, PathBuf};
+use std::process::Output;
 
-use common::sidecar::photo;
+use common::sidecar::{fake_interpreter, photo};
 use common::{ld_cli, s};
 
 const PENS: &str = r##"
@@ -37,11 +38,12 @@ fn markers_reply(border: bool) -> String {
                 let cells: Vec<&str> = (0..6)
                     .map(|c| {
                         let edge = r == 0 || r == 5 || c == 0 || c == 5;
-                        if (edge && border) || (!edge && !(r == 1 && c == 1 + id)) {
-                            "1"
+                        let black = if edge {
+                            border
                         } else {
-                            "0"
-                        }
+                            !(r == 1 && c == 1 + id)
+                        };
+                        if black { "1" } else { "0" }
                     })
                     .collect();
                 format!("[{}]", cells.join(","))
@@ -78,17 +80,59 @@ fn setup() -> Setup {
 /// ldcore.perception chart markers` with `markers` and `… chart measure …` with `measure`
 /// (shell: may print and exit).
 fn sidecar(root: &Path, markers: &str, measure: &str) -> String {
-    let p = root.join("fake-python");
     let script = format!(
         "#!/bin/sh\ncase \"$*\" in\n  *'chart markers'*) echo '{markers}' ;;\n  *'chart measure'*) {measure} ;;\n  *) echo \"unexpected: $*\" >&2; exit 3 ;;\nesac\n"
     );
-    std::fs::write(&p, script).unwrap();
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::PermissionsExt;
-        std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o755)).unwrap();
+    s(&fake_interpreter(root, &script)).to_string()
+}
+
+impl Setup {
+    /// `ld-cli pens chart PENS -o ROOT/chart --python PYTHON EXTRA…`; the output folder.
+    fn chart(&self, python: &str, extra: &[&str]) -> (Output, PathBuf) {
+        let out = self.root.join("chart");
+        let mut args = vec![
+            "pens",
+            "chart",
+            &self.pens,
+            "-o",
+            s(&out),
+            "--python",
+            python,
+        ];
+        args.extend(extra);
+        (ld_cli(&args), out)
     }
-    s(&p).to_string()
+
+    /// `ld-cli pens measure PHOTO --pens PENS -o ROOT/measured.toml --python PYTHON
+    /// EXTRA…`; the file it writes.
+    fn measure(&self, python: &str, extra: &[&str]) -> (Output, PathBuf) {
+        let photo = photo(&self.root);
+        let out = self.root.join("measured.toml");
+        let mut args = vec![
+            "pens",
+            "measure",
+            s(&photo),
+            "--pens",
+            &self.pens,
+            "-o",
+            s(&out),
+            "--python",
+            python,
+        ];
+        args.extend(extra);
+        (ld_cli(&args), out)
+    }
+}
+
+/// `o` failed with `code` and one line holding each of `says`, and `out` was not written.
+fn assert_refused(o: &Output, out: &Path, code: i32, says: &[&str]) {
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(code), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    for want in says {
+        assert!(err.contains(want), "expected «{want}» in «{err}»");
+    }
+    assert!(!out.exists(), "{} was written", out.display());
 }
 
 fn pixel(png: &image::RgbImage, x_mm: f64, y_mm: f64) -> [u8; 3] {
@@ -99,17 +143,7 @@ fn pixel(png: &image::RgbImage, x_mm: f64, y_mm: f64) -> [u8; 3] {
 fn the_chart_draws_the_sidecars_markers_and_a_layer_per_pen() {
     let t = setup();
     let python = sidecar(&t.root, &markers_reply(true), "exit 9");
-    let out = t.root.join("chart");
-    let o = ld_cli(&[
-        "pens",
-        "chart",
-        &t.pens,
-        "-o",
-        s(&out),
-        "--python",
-        &python,
-        "--json",
-    ]);
+    let (o, out) = t.chart(&python, &["--json"]);
     assert_eq!(
         o.status.code(),
         Some(0),
@@ -155,41 +189,16 @@ fn the_chart_draws_the_sidecars_markers_and_a_layer_per_pen() {
 fn broken_marker_bits_are_the_sidecars_fault_and_write_nothing() {
     let t = setup();
     let python = sidecar(&t.root, &markers_reply(false), "exit 9");
-    let out = t.root.join("chart");
-    let o = ld_cli(&["pens", "chart", &t.pens, "-o", s(&out), "--python", &python]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(3), "{err}");
-    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
-    assert!(
-        err.contains("perception sidecar") && err.contains("no black border"),
-        "{err}"
-    );
-    assert!(!out.exists());
+    let (o, out) = t.chart(&python, &[]);
+    assert_refused(&o, &out, 3, &["perception sidecar", "no black border"]);
 }
 
 #[test]
 fn a_pen_file_too_big_for_the_paper_exits_2_naming_it() {
     let t = setup();
     let python = sidecar(&t.root, &markers_reply(true), "exit 9");
-    let out = t.root.join("chart");
-    let o = ld_cli(&[
-        "pens",
-        "chart",
-        &t.pens,
-        "-o",
-        s(&out),
-        "--python",
-        &python,
-        "--paper",
-        "40x40mm",
-    ]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(
-        err.contains("2 pens do not fit") && err.contains("40x40 mm"),
-        "{err}"
-    );
-    assert!(!out.exists());
+    let (o, out) = t.chart(&python, &["--paper", "40x40mm"]);
+    assert_refused(&o, &out, 2, &["2 pens do not fit", "40x40 mm"]);
 }
 
 #[test]
@@ -197,20 +206,7 @@ fn measured_colours_go_into_the_pen_file_written_back() {
     let t = setup();
     let reply = r#"{"ok": true, "pens": [{"name": "red 68/40", "rgb": [180, 50, 44]}, {"name": "blue", "rgb": [32, 64, 160]}], "paper": [248, 244, 236], "paper_photo": [200, 190, 170], "markers": [0, 1, 2, 3], "reprojection_px": 0.4}"#;
     let python = sidecar(&t.root, "{}", &format!("echo '{reply}'"));
-    let photo = photo(&t.root);
-    let out = t.root.join("measured.toml");
-    let o = ld_cli(&[
-        "pens",
-        "measure",
-        s(&photo),
-        "--pens",
-        &t.pens,
-        "-o",
-        s(&out),
-        "--python",
-        &python,
-        "--json",
-    ]);
+    let (o, out) = t.measure(&python, &["--json"]);
     assert_eq!(
         o.status.code(),
         Some(0),
@@ -241,48 +237,21 @@ fn a_photo_the_sidecar_refuses_exits_2_with_its_line_and_writes_nothing() {
         "{}",
         "echo 'ldcore.perception: error: marker 2 (bottom-right) of the chart not found in photo.png (found 3 of 4)' >&2; exit 2",
     );
-    let photo = photo(&t.root);
-    let out = t.root.join("measured.toml");
-    let o = ld_cli(&[
-        "pens",
-        "measure",
-        s(&photo),
-        "--pens",
-        &t.pens,
-        "-o",
-        s(&out),
-        "--python",
-        &python,
-    ]);
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{err}");
-    assert_eq!(
-        err.trim_end(),
-        "error: marker 2 (bottom-right) of the chart not found in photo.png (found 3 of 4)"
-    );
-    assert!(!out.exists());
+    let (o, out) = t.measure(&python, &[]);
+    let line = "error: marker 2 (bottom-right) of the chart not found in photo.png (found 3 of 4)";
+    assert_refused(&o, &out, 2, &[line]);
+    assert_eq!(String::from_utf8_lossy(&o.stderr).trim_end(), line);
     // A measurement of other pens than the file's is the sidecar's fault.
     let python = sidecar(
         &t.root,
         "{}",
         r#"echo '{"ok": true, "pens": [{"name": "blue", "rgb": [1, 2, 3]}], "paper": [1, 2, 3]}'"#,
     );
-    let o = ld_cli(&[
-        "pens",
-        "measure",
-        s(&photo),
-        "--pens",
-        &t.pens,
-        "-o",
-        s(&out),
-        "--python",
-        &python,
-    ]);
-    assert_eq!(
-        o.status.code(),
-        Some(3),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
+    let (o, out) = t.measure(&python, &[]);
+    assert_refused(
+        &o,
+        &out,
+        3,
+        &["perception sidecar", "measured 1 of the chart's 2 pens"],
     );
-    assert!(!out.exists());
 }

@@ -7,10 +7,17 @@ use std::path::{Path, PathBuf};
 /// A fake interpreter (a shell script given as `--python`): `python -m ldcore.perception
 /// PHOTO -o SCENE ...` runs `body` with the scene path in `$out`.
 pub fn fake_sidecar(dir: &Path, body: &str) -> PathBuf {
+    fake_interpreter(
+        dir,
+        &format!(
+            "#!/bin/sh\nout=\"\"\nwhile [ $# -gt 0 ]; do\n  if [ \"$1\" = \"-o\" ]; then out=\"$2\"; fi\n  shift\ndone\n{body}\n"
+        ),
+    )
+}
+
+/// `dir/fake-python`, an executable holding `script`.
+pub fn fake_interpreter(dir: &Path, script: &str) -> PathBuf {
     let p = dir.join("fake-python");
-    let script = format!(
-        "#!/bin/sh\nout=\"\"\nwhile [ $# -gt 0 ]; do\n  if [ \"$1\" = \"-o\" ]; then out=\"$2\"; fi\n  shift\ndone\n{body}\n"
-    );
     std::fs::write(&p, script).unwrap();
     #[cfg(unix)]
     {
