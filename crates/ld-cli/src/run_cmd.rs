@@ -22,11 +22,13 @@ use ld_core::atomic::write_bytes;
 use ld_core::plan_io::read_plan_within;
 use ld_kin::Side;
 use ld_sched::program_files::PROGRAMS_DIR;
-use ld_sched::report::{RUN_MCAP, RUN_SUMMARY, SCRIPTS_DIR, SCRIPTS_MANIFEST, TIMINGS};
+use ld_sched::report::{
+    RACK_MD, RACK_SVG, RUN_MCAP, RUN_SUMMARY, SCRIPTS_DIR, SCRIPTS_MANIFEST, TIMINGS,
+};
 use ld_sched::trace::{JointSeries, TraceParams, write_run_mcap};
 use ld_sched::urscript::{MAX_MOVES_PER_PART, RunId, SyncTarget, check_max_moves};
 use ld_sched::{
-    Arms, PerArm, ProgramFiles, ProgramParams, RunParams, RunReport, RunTimings, SchedError,
+    Arms, PerArm, ProgramFiles, ProgramParams, RackSheet, RunParams, RunReport, RunTimings, SchedError,
     SimReport, SimTimings, arm_program,
 };
 
@@ -213,6 +215,9 @@ pub fn run_run(args: &RunArgs, interactive: bool) -> anyhow::Result<()> {
     for (name, bytes) in files.files().map_err(bad)? {
         write_bytes(&programs_dir.join(name), &bytes)?;
     }
+    let racks = RackSheet::of(&plan, &run.schedule.timeline);
+    write_bytes(&staging.path(RACK_MD), racks.to_markdown().as_bytes())?;
+    write_bytes(&staging.path(RACK_SVG), racks.to_svg().as_bytes())?;
     sp.finish_and_clear();
     let t_write = t2.elapsed().saturating_sub(t_check);
 
@@ -226,6 +231,7 @@ pub fn run_run(args: &RunArgs, interactive: bool) -> anyhow::Result<()> {
         run_id: run_id.to_string(),
         trace_rate_hz: trace.effective_rate_hz(run.schedule.timeline.makespan_s()),
         strokes_total: plan.strokes.len(),
+        racks: racks.arms,
         plan: plan_summary,
         sim,
         timings_ms: RunTimings {

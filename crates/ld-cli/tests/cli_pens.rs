@@ -336,3 +336,35 @@ fn the_default_paper_is_the_cells_canvas() {
         [canvas.width_mm, canvas.height_mm]
     );
 }
+
+#[test]
+fn a_run_with_pens_says_which_pen_goes_into_which_slot_of_which_arm() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = scene_file(dir.path(), 160, 120);
+    let pens = write(dir.path(), "pens.toml", PENS);
+    let out = dir.path().join("run");
+    let o = ld_cli(&[
+        "run", "--scene", s(&scene), "--pens", &pens, "-k", "4", "-n", "120", "--group-colors",
+        "-o", s(&out), "--json",
+    ]); // fmt: skip
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let pens_used = summary["plan"]["pens"].as_array().unwrap().clone();
+    let md = std::fs::read_to_string(out.join("rack.md")).unwrap();
+    let svg = std::fs::read_to_string(out.join("rack.svg")).unwrap();
+    let mut strokes = 0;
+    for side in ["left", "right"] {
+        for slot in summary["racks"][side].as_array().unwrap() {
+            let i = slot["slot"].as_u64().unwrap() as usize;
+            // slot i holds the plan's pen i, by name, in both printed sheets
+            let name = slot["name"].as_str().unwrap();
+            assert_eq!(pens_used[i]["name"].as_str(), Some(name), "{slot}");
+            assert!(md.contains(&format!("| {} | {name} (", i + 1)), "{md}");
+            let escaped = name.replace('&', "&amp;");
+            assert!(svg.contains(&format!("slot {}: {escaped} (", i + 1)), "{svg}");
+            strokes += slot["strokes"].as_u64().unwrap();
+        }
+    }
+    assert_eq!(strokes, 120, "every stroke in one arm's rack");
+    assert!(md.contains("## left arm") && md.contains("## right arm"), "{md}");
+}

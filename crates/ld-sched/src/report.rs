@@ -17,6 +17,10 @@ use crate::{PerArm, Summary};
 pub const RUN_SUMMARY: &str = "run_summary.json";
 /// The run's clock readings in the run folder (what [`RunReport::split_wall_clock`] takes out).
 pub const TIMINGS: &str = "timings.json";
+/// The rack sheets of the run ([`crate::rack_sheet`]): to read, and to print.
+pub const RACK_MD: &str = "rack.md";
+/// See [`RACK_MD`].
+pub const RACK_SVG: &str = "rack.svg";
 /// The trace of the run ([`crate::trace`]).
 pub const RUN_MCAP: &str = "run.mcap";
 /// The subfolder of URScript parts ([`crate::urscript`]) and their manifest.
@@ -44,6 +48,8 @@ pub struct RunReport {
     pub trace_rate_hz: f64,
     /// Strokes of the plan.
     pub strokes_total: usize,
+    /// Which pen goes into which slot of each arm's rack (also `rack.md` / `rack.svg`).
+    pub racks: PerArm<Vec<crate::rack_sheet::RackSlot>>,
     /// The summary `ld-cli plan` writes, when the run planned a photo or a scene (`None` for a
     /// plan given as a file).
     pub plan: Option<Value>,
@@ -127,6 +133,7 @@ mod tests {
             run_id: "0123456789abcdef0123456789abcdef".into(),
             trace_rate_hz: 20.0,
             strokes_total: plan.strokes.len(),
+            racks: crate::RackSheet::of(plan, &run.schedule.timeline).arms,
             plan: None,
             sim,
             timings_ms: RunTimings {
