@@ -42,22 +42,45 @@ pub fn park_state(placement: &Placement, side: Side) -> Result<Joints> {
 /// margin.
 pub const ZONE_STEP_RAD: f64 = 0.03;
 
+/// How far a joint may turn back between the samples at which a motion's zones are measured
+/// (rad): the chord argument of [`ZONE_STEP_RAD`] holds for joints that turn one way, and a
+/// path that goes out and comes back (a pen going down to the paper and up again, a curved
+/// stroke) is measured where a joint has come back this much from its furthest since the last
+/// measured sample, so that the states in between stay within 2 mm of the chords at 1 m.
+pub const ZONE_TURN_RAD: f64 = 0.002;
+
+/// How much nearer than it stands a retreat's path may measure (m): the path's first window
+/// holds the pose the arm stands in, measured again from the path's first sample, and may
+/// come out nearer by a rounding error (1e-16 m).
+pub const ROUNDING_M: f64 = 1e-9;
+
 /// Room a pen-up move leaves to each joint's limits at its end when it can (rad).
 pub const LIMIT_ROOM_RAD: f64 = 1.0;
 
 /// The samples of a path at which the arm's body is measured, with their indices: the first,
 /// the last, and every one where some joint has moved at least [`ZONE_STEP_RAD`] since the
-/// last one measured.
+/// last one measured, or has come back [`ZONE_TURN_RAD`] from the furthest it went since.
 fn measured(samples: &[PathSample]) -> impl Iterator<Item = (usize, &PathSample)> {
     let n = samples.len();
     let mut last: Option<Joints> = None;
+    // per joint, the furthest it has moved from the last measured state
+    let mut furthest = [0.0f64; JOINTS];
     samples.iter().enumerate().filter(move |(k, s)| {
         let due = match &last {
             None => true,
-            Some(l) => k + 1 == n || (0..JOINTS).any(|j| (s.q[j] - l[j]).abs() >= ZONE_STEP_RAD),
+            Some(l) => {
+                let mut due = k + 1 == n;
+                for j in 0..JOINTS {
+                    let d = (s.q[j] - l[j]).abs();
+                    due |= d >= ZONE_STEP_RAD || furthest[j] - d >= ZONE_TURN_RAD;
+                    furthest[j] = furthest[j].max(d);
+                }
+                due
+            }
         };
         if due {
             last = Some(s.q);
+            furthest = [0.0; JOINTS];
         }
         due
     })
@@ -143,6 +166,13 @@ impl<'a> ArmPlanner<'a> {
     fn measure(&mut self, q: &Joints) {
         self.body
             .shapes_into(self.placement, q, &mut self.caps, &mut self.boxes);
+    }
+
+    /// The pen tip at `q` in canvas mm (x right, y up the image).
+    pub fn tip_canvas_mm(&self, q: &Joints) -> [f64; 2] {
+        let tip = self.placement.arm(self.side).world_from_tip(q);
+        let p = self.canvas_from_world * Point3::from(tip.translation.vector);
+        [p.x * 1e3, p.y * 1e3]
     }
 
     /// How far (mm) the world point `p_m` is past the middle line into the other half.
@@ -474,9 +504,10 @@ impl<'a> ArmPlanner<'a> {
         let slot = self.holding.unwrap_or(0);
         // Where the arm stands may already be nearer the other than `need_m` (a job with
         // extra clearance asks for more than the two standing arms were granted): the way
-        // out then must not come any nearer than that.
+        // out then must not come any nearer than that (up to the rounding of measuring the
+        // same pose again).
         let here = self.zone_at(&start_q, 0.0, 0.0);
-        let floor_m = need_m.min(here.gap(avoid));
+        let floor_m = need_m.min(here.gap(avoid) - ROUNDING_M);
         // candidates in turn, the cheap test first: where it ends, clear of the job?
         for k in 1..=6 {
             let target = match k {
@@ -519,6 +550,48 @@ impl<'a> ArmPlanner<'a> {
                 return Ok(Some(mv));
             }
             self.q = start_q;
+        }
+        self.q = start_q;
+        Ok(None)
+    }
+
+    /// A pen-up move back to the parking place ([`park_state`]), the last way out of the other
+    /// arm's way: the body ends at least `need_m` clear of every zone in `clear_of` and sweeps
+    /// nothing nearer than `floor_m` to `avoid` (where the other arm stands). `None` if it
+    /// cannot.
+    pub fn park(
+        &mut self,
+        clear_of: &[Zone],
+        avoid: &Zone,
+        need_m: f64,
+        floor_m: f64,
+    ) -> Result<Option<PlannedMove>> {
+        let start_q = self.q;
+        let Ok(q_end) = park_state(self.placement, self.side) else {
+            return Ok(None);
+        };
+        if !self.stands_clear(&q_end, clear_of, need_m) {
+            return Ok(None);
+        }
+        let target = self.placement.arm(self.side).world_from_tip(&q_end);
+        let start_past = self.past_middle_mm(&start_q).max(0.0);
+        let what = self.ctx("back to its parking place");
+        let slot = self.holding.unwrap_or(0);
+        let Ok(path) = self.pen_up_move(&target, &what, start_past, slot) else {
+            return Ok(None);
+        };
+        // the path may end on another equivalent state: measure that one
+        if let Some(q) = path.last_q().copied()
+            && q != q_end
+            && !self.stands_clear(&q, clear_of, need_m)
+        {
+            return Ok(None);
+        }
+        let mv = self.finish(Activity::Retreat, &path)?;
+        let here = self.zone_at(&start_q, 0.0, 0.0);
+        let floor_m = floor_m.min(here.gap(avoid) - ROUNDING_M);
+        if mv.zones.iter().all(|z| z.clear_of(avoid, floor_m)) {
+            return Ok(Some(mv));
         }
         self.q = start_q;
         Ok(None)
