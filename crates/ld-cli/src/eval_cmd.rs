@@ -1,16 +1,18 @@
 //! `ld-cli eval PLAN --scene SCENE [--json]`: the order quality of a plan against its scene
-//! (ld-core's `evaluation`), or of a folder of plans.
+//! (ld-core's `evaluation`), or of a folder of plans. An MCAP file is taken in the order it
+//! logs its strokes: a plan.mcap's is the plan's order, a run.mcap's (`ld-cli run`) the order
+//! the strokes are drawn in, both arms together.
 
 use std::path::{Path, PathBuf};
 
 use clap::Args;
 use serde_json::json;
 
-use ld_core::Scene;
 use ld_core::evaluation::{
     DEFAULT_BAND_PX, DEFAULT_EARLY_FRACTION, EvalParams, Evaluation, evaluate,
 };
 use ld_core::plan_io::read_plan_within;
+use ld_core::{Plan, Scene};
 
 use crate::BadInput;
 use crate::batch::{InputKind, Summary, fmt, list_inputs, output_folder, run_jobs};
@@ -59,7 +61,8 @@ impl EvalOptions {
 #[derive(Debug, Args)]
 pub struct EvalArgs {
     /// A plan (plan.mcap / plan.json), or a folder of plans: `NAME/plan.mcap` (as `ld-cli
-    /// plan DIR -o OUT` writes them) or `NAME.mcap`.
+    /// plan DIR -o OUT` writes them) or `NAME.mcap`. A run's run.mcap is measured in the order
+    /// its strokes are drawn (by their planned starts, both arms together).
     pub plan: PathBuf,
     /// The plan's scene.npz. For a folder of plans: a folder of `NAME.npz`, or one scene for
     /// all; without it, each plan's folder's own scene.npz (kept there for photos).
@@ -85,7 +88,7 @@ pub fn eval_files(
     options: &EvalOptions,
 ) -> anyhow::Result<(Evaluation, serde_json::Value)> {
     let limits = options.limits.limits();
-    let plan_data = read_plan_within(plan, &limits)?;
+    let plan_data = in_logged_order(plan, read_plan_within(plan, &limits)?)?;
     let scene_data = Scene::read_npz_within(scene, &limits)?;
     let c = plan_data.meta.canvas;
     let params = options.params(c.width_px, c.height_px)?;
@@ -94,6 +97,14 @@ pub fn eval_files(
     value["plan"] = plan.display().to_string().into();
     value["scene"] = scene.display().to_string().into();
     Ok((evaluation, value))
+}
+
+/// `plan` (read from `path`) with its strokes in the order `path` logs them
+/// ([`ld_sched::run::in_logged_order`]); a JSON plan as it is.
+fn in_logged_order(path: &Path, plan: Plan) -> anyhow::Result<Plan> {
+    // the plan reader has checked the file's size and records
+    let bytes = std::fs::read(path)?;
+    Ok(ld_sched::run::in_logged_order(plan, &bytes)?)
 }
 
 /// A human-readable summary of an evaluation (what `eval` prints without `--json`).

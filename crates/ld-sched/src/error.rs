@@ -73,6 +73,21 @@ pub enum SchedError {
         /// What is wrong.
         reason: String,
     },
+    /// The two arms stand where each one's next stroke meets the other, and neither can make
+    /// room: with a smaller arm margin (or the bases further apart) they could pass.
+    #[error(
+        "the arms block each other: {left}; {right}; they stand {gap_mm:.0} mm apart and need {need_mm:.0} mm (safety.arm_margin_mm plus the scheduler's sampling tolerance): lower safety.arm_margin_mm, or set arms.<side>.base_origin_m further apart"
+    )]
+    Blocked {
+        /// The left arm's state: what it did last, where its pen tip is, its next stroke.
+        left: String,
+        /// The right arm's state.
+        right: String,
+        /// How far apart they stand (mm, between the zones the scheduler reserves).
+        gap_mm: f64,
+        /// How far apart the scheduler keeps them (mm).
+        need_mm: f64,
+    },
     /// An arm's program cannot be cut into parts of the requested size: it moves more often
     /// than that without stopping where a part could end.
     #[error(

@@ -33,6 +33,7 @@ pub mod arms;
 pub mod assignment;
 pub mod body;
 pub mod capsules;
+mod dispatch;
 pub mod error;
 pub mod handshake;
 pub mod moves;

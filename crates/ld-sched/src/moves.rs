@@ -623,6 +623,8 @@ impl<'a> ArmPlanner<'a> {
 
 #[cfg(test)]
 mod tests {
+    use ld_kin::PerArm;
+
     use super::*;
     use crate::scheduler::points_f64;
     use crate::testing::{placement, plan};
@@ -666,12 +668,17 @@ mod tests {
     /// Two arms standing pen-up near the middle line, `gap_mm` apart between their zones
     /// (left at canvas x = 80 - `dx_mm`, right at 80 + `dx_mm`, both at y = 100).
     fn standing_near_the_middle(dx_mm: f64) -> (ArmPlanner<'static>, Zone, f64) {
+        standing_near_the_middle_at(dx_mm, 100.0)
+    }
+
+    /// The same at canvas y = `y_mm`.
+    fn standing_near_the_middle_at(dx_mm: f64, y_mm: f64) -> (ArmPlanner<'static>, Zone, f64) {
         let p = placement();
         let canvas = [64.0, 64.0];
         let mut arms = Side::BOTH.map(|side| ArmPlanner::new(p, side, canvas).unwrap());
         for (planner, sign) in arms.iter_mut().zip([-1.0, 1.0]) {
             let side = planner.side;
-            let target = p.world_from_tip_on_canvas(side, [80.0 + sign * dx_mm, 100.0], 10.0);
+            let target = p.world_from_tip_on_canvas(side, [80.0 + sign * dx_mm, y_mm], 10.0);
             planner.q = p.ik_tip(side, &target, &planner.q).unwrap();
         }
         let [mut left, mut right] = arms;
@@ -713,6 +720,72 @@ mod tests {
         let end_gap = left.zone_at(&end, 0.0, 0.0).gap(&avoid);
         assert!(end_gap > gap_m, "it moved away: {end_gap} > {gap_m}");
         assert!(!close(&start, &end));
+    }
+
+    #[test]
+    fn arms_standing_nearer_than_a_serialised_stroke_asks_still_make_room() {
+        // where both arms stood when a plan of the camera photo (2000 strokes, k = 4) was once
+        // refused: 49.4 mm apart after their strokes near the middle line, each next stroke
+        // serialised by verification with 19 mm more clearance (57 mm); every way out started
+        // where the arm stood, and measuring that pose again came out 2.5e-16 m nearer
+        let p = placement();
+        let q_left = [
+            2.8491112502613274,
+            -1.1284529345857006,
+            2.386853621965494,
+            -3.249140036646869,
+            -1.4486395875925404,
+            -1.8372136367460774,
+        ];
+        let q_right = [
+            2.7321767513455613,
+            -1.1785151057063388,
+            2.5034224458839214,
+            -3.2999173079807056,
+            -1.4017593183498729,
+            1.1960960690817926,
+        ];
+        let canvas = [512.0, 512.0];
+        let mut arms = PerArm::from_fn(|side| ArmPlanner::new(p, side, canvas).unwrap());
+        arms.left.q = q_left;
+        arms.right.q = q_right;
+        let need_m = 0.057;
+        for side in Side::BOTH {
+            let q_other = arms[side.other()].q;
+            let avoid = arms[side.other()].zone_at(&q_other, 0.0, f64::INFINITY);
+            let planner = &mut arms[side];
+            let q = planner.q;
+            let gap_m = planner.zone_at(&q, 0.0, 0.0).gap(&avoid);
+            assert!(
+                gap_m > 0.038 && gap_m < need_m,
+                "{side}: {:.1} mm",
+                1e3 * gap_m
+            );
+            let mv = planner.retreat(&[], &avoid, need_m).unwrap();
+            assert!(mv.is_some(), "{side} arm cannot make room");
+            planner.q = q;
+        }
+    }
+
+    #[test]
+    fn an_arm_standing_nearer_than_asked_can_always_retreat_outwards() {
+        // wherever the arms stand near the middle line, nearer each other than a job asks:
+        // the way outwards starts where the arm stands — as near as it is, not nearer — and is
+        // never refused for measuring that standing pose again (the rounding of the same
+        // numbers computed twice)
+        let mut tried = 0;
+        for dx in [24.0, 27.0, 30.0, 33.0, 36.0, 40.0] {
+            for y in [40.0, 70.0, 100.0, 130.0, 160.0] {
+                let (mut left, avoid, gap_m) = standing_near_the_middle_at(dx, y);
+                let mv = left.retreat(&[], &avoid, gap_m + 0.015).unwrap();
+                assert!(
+                    mv.is_some(),
+                    "no retreat from {dx} mm off the middle at y = {y} mm"
+                );
+                tried += 1;
+            }
+        }
+        assert_eq!(tried, 30);
     }
 
     #[test]

@@ -177,7 +177,23 @@ impl<'a> Reservations<'a> {
     pub(crate) fn retreat_for(&mut self, side: Side, job: &Job) -> Result<bool> {
         let need_m = 1e-3 * (self.clearance_mm + job.extra_mm);
         let avoid = self.parked[side.other()].clone();
-        let Some(mv) = self.planners[side].retreat(&job.zones, &avoid, need_m)? else {
+        let mv = self.planners[side].retreat(&job.zones, &avoid, need_m)?;
+        self.commit_retreat(side, mv)
+    }
+
+    /// Sends `side` back to its parking place above its rack, for the other arm to draw `job`
+    /// alone: the way keeps the scheduler's clearance from where the other arm stands (not
+    /// the job's extra one), and the parking place the job's.
+    pub(crate) fn park_for(&mut self, side: Side, job: &Job) -> Result<bool> {
+        let need_m = 1e-3 * (self.clearance_mm + job.extra_mm);
+        let avoid = self.parked[side.other()].clone();
+        let mv = self.planners[side].park(&job.zones, &avoid, need_m, 1e-3 * self.clearance_mm)?;
+        self.commit_retreat(side, mv)
+    }
+
+    /// Places the retreat `mv` of `side` at its earliest safe time, if it has one.
+    fn commit_retreat(&mut self, side: Side, mv: Option<PlannedMove>) -> Result<bool> {
+        let Some(mv) = mv else {
             return Ok(false);
         };
         let q_end = mv.timed.q_at(mv.timed.duration_s());

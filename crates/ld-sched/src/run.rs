@@ -2,11 +2,15 @@
 //! come too close — serialise the strokes involved and schedule again (a bounded number of
 //! rounds); then the summary. With [`Arms::Auto`] a cell where the two arms get in each
 //! other's way so much that one arm alone would finish sooner is drawn by that arm alone, the
-//! other parked at its rack.
+//! other parked at its rack. A plan the two arms cannot draw safely together (they block each
+//! other, or verification still finds them too close after the last round) is drawn by one
+//! arm alone if one reaches every stroke: slower, never an error
+//! ([`Summary::one_arm_fallback`]).
 
 use std::fmt;
 
 use ld_core::Plan;
+use ld_core::plan_io::STROKE_TOPIC;
 use ld_kin::{Placement, Side, check};
 use serde::{Deserialize, Deserializer, Serialize};
 
@@ -192,17 +196,28 @@ struct Verified {
 pub fn run(plan: &Plan, placement: &Placement, params: &RunParams) -> Result<Run> {
     params.validate()?;
     let only = params.arms.alone();
-    let verified = rounds(plan, placement, params, only)?;
+    let (verified, fallback) = match rounds(plan, placement, params, only) {
+        Ok(v) => (v, None),
+        Err(e) if only.is_none() && two_arm_conflict(&e, params) => {
+            // the two arms could not be kept apart: one arm alone draws it (slower, not an
+            // error), unless neither reaches every stroke
+            let Some(side) = fastest_single_arm(plan, placement).map(|(_, side)| side) else {
+                return Err(e);
+            };
+            let alone = rounds(plan, placement, params, Some(side)).map_err(|_| e)?;
+            (alone, Some(side))
+        }
+        Err(e) => return Err(e),
+    };
     let single = if params.single_arm {
         single_arm(plan, placement, &verified.schedule)
     } else {
         SingleArm::not_computed()
     };
-    let two_arm_makespan_s = only
-        .is_none()
-        .then(|| verified.schedule.timeline.makespan_s());
+    let two_arm_makespan_s =
+        (only.is_none() && fallback.is_none()).then(|| verified.schedule.timeline.makespan_s());
     let mut chosen = verified;
-    let mut drawn_by = only;
+    let mut drawn_by = only.or(fallback);
     if params.arms == Arms::Auto
         && let Some(side) = single.side
         && single.makespan_s < chosen.schedule.timeline.makespan_s()
@@ -222,7 +237,8 @@ pub fn run(plan: &Plan, placement: &Placement, params: &RunParams) -> Result<Run
         serialised,
     } = chosen;
     let summary = Summary::new(placement, &schedule, &report, &single, rounds, serialised)
-        .with_arms(Arms::drawn_by(drawn_by), two_arm_makespan_s);
+        .with_arms(Arms::drawn_by(drawn_by), two_arm_makespan_s)
+        .with_one_arm_fallback(fallback.is_some());
     Ok(Run {
         schedule,
         report,
@@ -276,9 +292,58 @@ fn serialise(overrides: &mut Overrides, report: &VerifyReport, params: &RunParam
     }
 }
 
-/// The single-arm comparison: the faster of the two arms alone, else (no arm reaches the
-/// whole canvas) the two arms' motions run one at a time.
-fn single_arm(plan: &Plan, placement: &Placement, sched: &Schedule) -> SingleArm {
+/// `plan` with its strokes in the order the MCAP file `mcap_bytes` logs them: its
+/// `/plan/stroke` messages by log time (a plan.mcap logs the plan's order, a run.mcap each
+/// stroke at its planned start, both arms together), renumbered in that order; bytes that are
+/// not MCAP leave the plan as it is.
+pub fn in_logged_order(mut plan: Plan, mcap_bytes: &[u8]) -> Result<Plan> {
+    #[derive(Deserialize)]
+    struct Logged {
+        index: usize,
+    }
+    if !mcap_bytes.starts_with(b"\x89MCAP") {
+        return Ok(plan);
+    }
+    let bad = |e: &dyn fmt::Display| SchedError::Plan {
+        reason: format!("{STROKE_TOPIC}: {e}"),
+    };
+    let mut logged: Vec<(u64, usize)> = Vec::with_capacity(plan.strokes.len());
+    for msg in mcap::MessageStream::new(mcap_bytes).map_err(|e| bad(&e))? {
+        let msg = msg.map_err(|e| bad(&e))?;
+        if msg.channel.topic == STROKE_TOPIC {
+            let stroke: Logged = serde_json::from_slice(&msg.data).map_err(|e| bad(&e))?;
+            logged.push((msg.log_time, stroke.index));
+        }
+    }
+    logged.sort_unstable();
+    let mut strokes: Vec<Option<ld_core::Stroke>> = plan.strokes.into_iter().map(Some).collect();
+    plan.strokes = logged
+        .iter()
+        .filter_map(|&(_, i)| strokes.get_mut(i).and_then(Option::take))
+        .enumerate()
+        .map(|(k, mut s)| {
+            s.index = k;
+            s
+        })
+        .collect();
+    Ok(plan)
+}
+
+/// `true` if `e` says the two arms could not be kept apart although the scheduler kept the
+/// margin verification asks for: they block each other, or verification still finds them too
+/// close after the last round. (A scheduler told to keep less than the margin is a setting to
+/// correct, and its unsafe run stays an error.)
+fn two_arm_conflict(e: &SchedError, params: &RunParams) -> bool {
+    match e {
+        SchedError::Blocked { .. } => true,
+        SchedError::Unsafe { .. } => params.sched.clearance_mm >= params.verify.arm_margin_mm,
+        _ => false,
+    }
+}
+
+/// The faster of the two arms drawing everything alone (its makespan), `None` if neither
+/// reaches every stroke.
+fn fastest_single_arm(plan: &Plan, placement: &Placement) -> Option<(f64, Side)> {
     let mut best: Option<(f64, Side)> = None;
     for side in Side::BOTH {
         if let Some(t) = single_arm_makespan(plan, placement, side)
@@ -287,7 +352,13 @@ fn single_arm(plan: &Plan, placement: &Placement, sched: &Schedule) -> SingleArm
             best = Some((t, side));
         }
     }
-    if let Some((t, side)) = best {
+    best
+}
+
+/// The single-arm comparison: the faster of the two arms alone, else (no arm reaches the
+/// whole canvas) the two arms' motions run one at a time.
+fn single_arm(plan: &Plan, placement: &Placement, sched: &Schedule) -> SingleArm {
+    if let Some((t, side)) = fastest_single_arm(plan, placement) {
         return SingleArm {
             makespan_s: t,
             method: format!("{side} arm alone"),

@@ -1,9 +1,11 @@
 //! Coordinated parallel drawing (paper §IV-A), made safe.
 //!
 //! The plan's order is the priority. Each arm takes the next not-yet-drawn stroke of the
-//! order on its half; the two arms work concurrently. Before a stroke an arm changes pen when
-//! the stroke's colour differs from the pen it holds, by pre-planned moves to its own rack
-//! that never take the pen into the other half.
+//! order that is its own ([`crate::dispatch`]: the strokes of its half, and those of the
+//! overlap band it holds the pen for), and may draw one of its next few strokes ahead while
+//! that one must wait for the other arm (the look-ahead); the two arms work concurrently.
+//! Before a stroke an arm changes pen when the stroke's colour differs from the pen it holds,
+//! by pre-planned moves to its own rack that never take the pen into the other half.
 //!
 //! **Shared zones and reservations** (the private module `reservations`). Every piece of an arm's
 //! timeline (a motion or a wait) reserves, window by window, the volume its body sweeps
@@ -19,24 +21,32 @@
 //! placed at the earliest time after its arm is free and after every conflicting reservation
 //! already granted to the other arm has ended — it never slips in before one, so a grant is
 //! never invalidated by a later one and the order of grants is the only order there is: no
-//! circular wait, no deadlock. The one reservation that has no end is where the other arm
-//! stands after its last granted job. A job that meets it is held back and the other arm's
-//! own next job is granted first (it takes that arm elsewhere), unless that arm is further
-//! through its strokes than this one: then it retreats (a short pen-up move outwards, or to
-//! above its rack) to a place clear of the job, and plans its next job again from there. If
-//! neither arm can make room for the other the run is refused with an error. Every step
-//! grants a job or a retreat, and retreats are bounded, so scheduling always ends.
-
-use std::collections::VecDeque;
+//! circular wait, no deadlock. A stroke that would wait gives way to a later stroke of the
+//! same arm that can start at once, if the look-ahead offers one. The one reservation that
+//! has no end is where the other arm stands after its last granted job. A job that meets it
+//! is held back and the other arm's own next job is granted first (it takes that arm
+//! elsewhere), unless that arm has less left to draw than this one: then it retreats (a
+//! short pen-up move outwards, or to above its rack) to a place clear of the job, and plans
+//! its next job again from there.
+//!
+//! **One arm at a time.** When neither arm can retreat for the other, one goes back to its
+//! parking place above its rack (keeping the scheduler's clearance from where the other
+//! stands) so that the other draws alone; only when that fails too is the run refused with
+//! [`SchedError::Blocked`], which names both arms' states and the cell keys to change (and
+//! [`crate::run`](mod@crate::run) then lets one arm draw everything, if one reaches every
+//! stroke). Every step grants a job, a retreat or a way home, and those are bounded, so
+//! scheduling always ends.
 
 use ld_core::Plan;
 use ld_kin::{Joints, PerArm, Placement, Side, check};
 
 use crate::assignment::{Assignment, assign, check_racks};
+use crate::dispatch::Dispatch;
+pub use crate::dispatch::{LOOK_AHEAD_STROKES, PEN_CHANGE_FACTOR};
 use crate::error::{Result, SchedError};
 use crate::moves::{ArmPlanner, PlannedMove};
 use crate::reservations::{Job, Reservations};
-use crate::timeline::{Activity, Timeline};
+use crate::timeline::{Activity, Segment, Timeline};
 use crate::zones::Zone;
 
 /// What the scheduler's clearance adds to the arm margin (mm) for the motion between the
@@ -55,6 +65,12 @@ pub struct SchedParams {
     /// Required distance between the two arms' body boundaries in reservations that overlap
     /// in time (mm): the cell's arm margin plus a tolerance for motion between path samples.
     pub clearance_mm: f64,
+    /// Strokes of the overlap band go to the arm that holds their pen where that saves a pen
+    /// change ([`crate::dispatch`]); `false`: each to the arm of its half.
+    pub band_by_pen: bool,
+    /// An arm whose next stroke must wait may draw a later one of its own meanwhile
+    /// ([`crate::dispatch`]).
+    pub look_ahead: bool,
 }
 
 impl SchedParams {
@@ -64,6 +80,8 @@ impl SchedParams {
         Self {
             centre_band_mm: 0.0,
             clearance_mm: placement.cell().safety.arm_margin_mm + SAMPLE_TOLERANCE_MM,
+            band_by_pen: true,
+            look_ahead: true,
         }
     }
 
@@ -97,6 +115,14 @@ pub struct Schedule {
     pub pen_changes: PerArm<usize>,
     /// Retreats per arm.
     pub retreats: PerArm<usize>,
+    /// Strokes each arm drew ahead of one that had to wait for the other arm.
+    pub drawn_ahead: PerArm<usize>,
+    /// Strokes of the overlap band each arm drew although the other arm's half holds most of
+    /// them.
+    pub band_to_other: PerArm<usize>,
+    /// Times each arm went back to its parking place so that the other could draw alone
+    /// (neither could make room for the other otherwise).
+    pub parked_for_other: PerArm<usize>,
 }
 
 /// An arm's next job, planned from the end of its timeline but not yet placed.
@@ -141,10 +167,12 @@ struct Grant {
     side: Side,
     stroke: Option<usize>,
     pen_change: bool,
+    /// The stroke of its own it was drawn ahead of (which waits), if any.
+    ahead_of: Option<usize>,
 }
 
-/// The scheduling loop's state: the reservations, each arm's queue of strokes and its next
-/// job, and how the last steps went.
+/// The scheduling loop's state: the reservations, whose each stroke is and which each arm
+/// draws next, its next job, and how the last steps went.
 struct Scheduler<'p, 'a> {
     plan: &'p Plan,
     /// Each stroke's pen (`Plan::pen_indices`): the rack slot it is picked from.
@@ -152,10 +180,8 @@ struct Scheduler<'p, 'a> {
     overrides: &'p Overrides,
     assignments: Vec<Assignment>,
     res: Reservations<'a>,
-    /// Each arm's strokes not yet planned, in plan order.
-    queues: PerArm<VecDeque<usize>>,
-    /// Each arm's number of strokes.
-    totals: PerArm<usize>,
+    /// Whose each stroke is and which each arm draws next.
+    dispatch: Dispatch,
     /// Each arm's next job, planned but not granted.
     pending: PerArm<Option<Pending>>,
     /// The arm's way home has been planned (it has no job after it).
@@ -163,12 +189,16 @@ struct Scheduler<'p, 'a> {
     /// The arm's last planned job was a pen change: its next travel starts at the rack.
     at_rack: PerArm<bool>,
     pen_changes: PerArm<usize>,
+    /// Times each arm went back to its parking place for the other to draw alone.
+    parked_for_other: PerArm<usize>,
     stroke_times: Vec<StrokeTime>,
     /// Steps in a row that granted no job.
     stalls: usize,
     /// The arm that was not first to ask may go first, even if it is further through its
     /// strokes (set after the first arm made room for it, or when no arm can make room).
     let_other_go: bool,
+    /// Look-ahead on ([`SchedParams::look_ahead`]).
+    look_ahead: bool,
 }
 
 impl<'p, 'a> Scheduler<'p, 'a> {
@@ -200,10 +230,13 @@ impl<'p, 'a> Scheduler<'p, 'a> {
             plan.meta.canvas.width_px as f64,
             plan.meta.canvas.height_px as f64,
         ];
-        let mut queues: PerArm<VecDeque<usize>> = PerArm::default();
-        for (i, a) in assignments.iter().enumerate() {
-            queues[a.side].push_back(i);
-        }
+        let dispatch = Dispatch::new(
+            plan,
+            placement,
+            &assignments,
+            overrides.only,
+            !params.band_by_pen,
+        )?;
         let res = Reservations::new(placement, canvas_px, params.clearance_mm)?;
         // the two parking places must be apart
         let gap_mm = 1e3 * res.parked.left.gap(&res.parked.right);
@@ -211,7 +244,7 @@ impl<'p, 'a> Scheduler<'p, 'a> {
             return Err(check::invalid(
                 "clearance_mm",
                 format_args!(
-                    "≤ the gap between the arms' parking places above their racks, {gap_mm:.0} mm"
+                    "≤ the gap between the arms' parking places above their racks, {gap_mm:.0} mm (the cell's safety.arm_margin_mm + {SAMPLE_TOLERANCE_MM:.0} mm unless given)"
                 ),
                 format_args!("{:.0}", params.clearance_mm),
             )
@@ -221,16 +254,17 @@ impl<'p, 'a> Scheduler<'p, 'a> {
             plan,
             pens: plan.pen_indices(),
             overrides,
-            totals: PerArm::from_fn(|side| queues[side].len()),
-            queues,
+            dispatch,
             res,
             pending: PerArm::default(),
             home_planned: PerArm::default(),
             at_rack: PerArm::default(),
             pen_changes: PerArm::default(),
+            parked_for_other: PerArm::default(),
             stroke_times: vec![StrokeTime::default(); plan.strokes.len()],
             stalls: 0,
             let_other_go: false,
+            look_ahead: params.look_ahead,
             assignments,
         })
     }
@@ -242,7 +276,7 @@ impl<'p, 'a> Scheduler<'p, 'a> {
             let Some(first) = self.first_to_ask() else {
                 break;
             };
-            match self.grant(first) {
+            match self.grant(first)? {
                 Some(g) => self.granted(g),
                 None => self.stalled(first)?,
             }
@@ -256,6 +290,9 @@ impl<'p, 'a> Scheduler<'p, 'a> {
             stroke_times_s: self.stroke_times,
             pen_changes: self.pen_changes,
             retreats,
+            drawn_ahead: self.dispatch.drawn_ahead,
+            band_to_other: self.dispatch.band_to_other,
+            parked_for_other: self.parked_for_other,
         })
     }
 
@@ -278,18 +315,19 @@ impl<'p, 'a> Scheduler<'p, 'a> {
     /// must wait for the other arm fetches its pen meanwhile (at its own rack, away from the
     /// other arm) and waits above the rack instead of waiting first and changing pens after.
     fn next_job(&mut self, side: Side) -> Result<Option<Pending>> {
+        let holding = PerArm::from_fn(|s| self.res.planners[s].holding);
+        let front = self.dispatch.front(side, &holding);
         let planner = &mut self.res.planners[side];
         let (q_before, holding_before) = (planner.q, planner.holding);
         let at_rack_before = self.at_rack[side];
         let mut moves = Vec::new();
-        let (stroke, pen_change, shared, extra) = match self.queues[side].front().copied() {
+        let (stroke, pen_change, shared, extra) = match front {
             Some(j) if planner.holding != Some(self.pens[j]) => {
                 planner.pen_change(self.pens[j], &mut moves)?;
                 self.at_rack[side] = true;
                 (Some(j), true, false, 0.0)
             }
             Some(j) => {
-                self.queues[side].pop_front();
                 let stroke = &self.plan.strokes[j];
                 planner.stroke(j, &points_f64(&stroke.points), at_rack_before, &mut moves)?;
                 self.at_rack[side] = false;
@@ -337,18 +375,14 @@ impl<'p, 'a> Scheduler<'p, 'a> {
         }
     }
 
-    /// The share of its strokes `side` has planned.
-    fn progress(&self, side: Side) -> f64 {
-        let total = self.totals[side].max(1) as f64;
-        (self.totals[side] - self.queues[side].len()) as f64 / total
-    }
-
-    /// Grants the first arm's job; if it meets where the other arm stands, the other arm's job
-    /// (which takes it elsewhere) — unless the other arm is further through its strokes
-    /// (then it makes room instead, so that neither arm runs ahead while the other waits).
-    fn grant(&mut self, first: Side) -> Option<Grant> {
+    /// Grants the first arm's job — or, if that job would wait for the other arm, a stroke it
+    /// may draw ahead meanwhile; if the job meets where the other arm stands, the other arm's
+    /// job (which takes it elsewhere) — unless the other arm has less left to draw (then it
+    /// makes room instead, so that neither arm runs ahead while the other waits).
+    fn grant(&mut self, first: Side) -> Result<Option<Grant>> {
         let other = first.other();
-        let other_ahead = self.progress(other) > self.progress(first) && !self.let_other_go;
+        let other_ahead = self.dispatch.remaining_s(other) < self.dispatch.remaining_s(first)
+            && !self.let_other_go;
         let order: &[Side] = if other_ahead {
             &[first]
         } else {
@@ -362,9 +396,17 @@ impl<'p, 'a> Scheduler<'p, 'a> {
                 side,
                 stroke: p.stroke,
                 pen_change: p.pen_change,
+                ahead_of: None,
             };
+            let free_s = self.res.timelines[side].end_s();
             // placed at its earliest safe time, if it has one now
-            let Some(start) = self.res.earliest_start(side, &p.job) else {
+            let start = self.res.earliest_start(side, &p.job);
+            if start.is_none_or(|s| s > free_s + NO_WAIT_S)
+                && let Some(g) = self.draw_ahead(side)?
+            {
+                return Ok(Some(g));
+            }
+            let Some(start) = start else {
                 continue;
             };
             if let Some(p) = self.pending[side].take() {
@@ -377,72 +419,152 @@ impl<'p, 'a> Scheduler<'p, 'a> {
                     p.parked_after,
                 );
             }
-            return Some(grant);
+            return Ok(Some(grant));
         }
-        None
+        Ok(None)
     }
 
-    /// Counts a granted job (its pen change, its stroke's times).
+    /// While `side`'s next stroke must wait: a later stroke of its own that it can start at
+    /// once ([`Dispatch::look_ahead`]), granted in its place; the waiting stroke stays its
+    /// next and is planned again from where this one ends.
+    fn draw_ahead(&mut self, side: Side) -> Result<Option<Grant>> {
+        if !self.look_ahead {
+            return Ok(None);
+        }
+        let Some(p) = self.pending[side].as_ref() else {
+            return Ok(None);
+        };
+        let (Some(front), false) = (p.stroke, p.pen_change) else {
+            return Ok(None);
+        };
+        let candidates = self.dispatch.look_ahead(side, front);
+        if candidates.is_empty() {
+            return Ok(None);
+        }
+        let before = (p.q_before, p.holding_before, p.at_rack_before);
+        let after = (
+            self.res.planners[side].q,
+            self.res.planners[side].holding,
+            self.at_rack[side],
+        );
+        let free_s = self.res.timelines[side].end_s();
+        for c in candidates {
+            let planner = &mut self.res.planners[side];
+            (planner.q, planner.holding) = (before.0, before.1);
+            let mut moves = Vec::new();
+            let points = points_f64(&self.plan.strokes[c].points);
+            if planner.stroke(c, &points, before.2, &mut moves).is_err() {
+                // out of reach from here: not a stroke to draw ahead
+                continue;
+            }
+            let q_end = planner.q;
+            let parked_after = planner.zone_at(&q_end, 0.0, 0.0);
+            let extra = self.overrides.extra_mm.get(c).copied().unwrap_or(0.0);
+            let shared = self.assignments[c].shared;
+            let job = Job::new(&moves, parked_after.clone(), shared, extra);
+            if let Some(s) = self.res.earliest_start(side, &job)
+                && s <= free_s + NO_WAIT_S
+            {
+                self.res.commit(side, moves, s, shared, extra, parked_after);
+                self.at_rack[side] = false;
+                self.pending[side] = None;
+                return Ok(Some(Grant {
+                    side,
+                    stroke: Some(c),
+                    pen_change: false,
+                    ahead_of: Some(front),
+                }));
+            }
+        }
+        let planner = &mut self.res.planners[side];
+        (planner.q, planner.holding, self.at_rack[side]) = after;
+        Ok(None)
+    }
+
+    /// Counts a granted job (its pen change, its stroke's times and arm).
     fn granted(&mut self, g: Grant) {
         self.stalls = 0;
         self.let_other_go = false;
+        let segs = &self.res.timelines[g.side].segments;
         if g.pen_change {
             self.pen_changes[g.side] += 1;
-        }
-        if let Some(j) = g.stroke
-            && !g.pen_change
-            && let Some(seg) = self.res.timelines[g.side]
-                .segments
+            // the moves of the visit: the last rack segments
+            let visit: Vec<&Segment> = segs
+                .iter()
+                .rev()
+                .take_while(|s| matches!(s.activity, Activity::Rack { .. }))
+                .collect();
+            let job_s: f64 = visit.iter().map(|s| s.duration_s).sum();
+            let to_rack_s = visit.last().map_or(0.0, |s| s.duration_s);
+            self.dispatch.pen_change_took(g.side, to_rack_s, job_s);
+        } else if let Some(j) = g.stroke {
+            if let Some(seg) = segs
                 .iter()
                 .rev()
                 .find(|s| s.activity == Activity::Stroke { stroke: j })
-        {
-            self.stroke_times[j] = StrokeTime {
-                start_s: seg.t0_s,
-                end_s: seg.t1_s(),
-            };
+            {
+                self.stroke_times[j] = StrokeTime {
+                    start_s: seg.t0_s,
+                    end_s: seg.t1_s(),
+                };
+            }
+            self.dispatch.drawn(g.side, j, g.ahead_of);
+            self.assignments[j].side = g.side;
         }
     }
 
     /// No job could be granted: an arm makes room for the other's job, or else the other
-    /// arm's own job goes first; each stall grants a retreat or lets the other arm go first,
-    /// and a job that stays blocked after a few of them will stay blocked (an error).
+    /// arm's own job goes first; when neither helps, one arm goes back to its parking place
+    /// for the other to draw alone. Each stall grants a retreat or lets the other arm go
+    /// first; a job that stays blocked after all of them is refused, naming both arms.
     fn stalled(&mut self, first: Side) -> Result<()> {
         self.stalls += 1;
-        if self.stalls > MAX_STALLS {
-            return Err(blocked(self.res.clearance_mm));
+        if self.stalls <= MAX_STALLS {
+            if let Some(made_room_for) = self.make_room(first, false)? {
+                // when the first arm made room, the other's job is the one to grant next
+                self.let_other_go = made_room_for != first;
+                return Ok(());
+            }
+            // no way out: the other arm's own job goes first after all
+            if !self.let_other_go {
+                self.let_other_go = true;
+                return Ok(());
+            }
         }
-        if let Some(made_room_for) = self.make_room(first)? {
-            // when the first arm made room, the other's job is the one to grant next
+        if self.stalls <= MAX_STALLS + 2
+            && let Some(made_room_for) = self.make_room(first, true)?
+        {
+            self.parked_for_other[made_room_for.other()] += 1;
             self.let_other_go = made_room_for != first;
             return Ok(());
         }
-        // no way out: the other arm's own job goes first after all
-        if !self.let_other_go {
-            self.let_other_go = true;
-            return Ok(());
-        }
-        Err(blocked(self.res.clearance_mm))
+        Err(self.blocked())
     }
 
     /// The other arm retreats out of the way of `first`'s job (its own next job is planned
     /// again afterwards from where it then stands), or else `first` out of the way of the
-    /// other's. Returns whose job the retreat made room for, `None` if neither could.
-    fn make_room(&mut self, first: Side) -> Result<Option<Side>> {
+    /// other's; `home`: back to its parking place, for the other to draw alone. Returns whose
+    /// job the retreat made room for, `None` if neither could.
+    fn make_room(&mut self, first: Side, home: bool) -> Result<Option<Side>> {
         let other = first.other();
         let jobs = PerArm::from_fn(|side| self.pending[side].as_ref().map(|p| p.job.clone()));
         for (mover, for_side) in [(other, first), (first, other)] {
             let Some(job) = &jobs[for_side] else { continue };
             self.take_back(mover);
-            if self.res.retreat_for(mover, job)? {
+            let made = if home {
+                self.res.park_for(mover, job)?
+            } else {
+                self.res.retreat_for(mover, job)?
+            };
+            if made {
                 return Ok(Some(for_side));
             }
         }
         Ok(None)
     }
 
-    /// Un-plans `side`'s pending job: its planner back where it was, its stroke back at the
-    /// front of its queue (or its way home to be planned again).
+    /// Un-plans `side`'s pending job: its planner back where it was (its stroke stays its
+    /// next, or its way home is planned again).
     fn take_back(&mut self, side: Side) {
         let Some(p) = self.pending[side].take() else {
             return;
@@ -451,11 +573,43 @@ impl<'p, 'a> Scheduler<'p, 'a> {
         planner.q = p.q_before;
         planner.holding = p.holding_before;
         self.at_rack[side] = p.at_rack_before;
-        match p.stroke {
-            // a pen change left its stroke at the front of the queue
-            Some(_) if p.pen_change => {}
-            Some(j) => self.queues[side].push_front(j),
-            None => self.home_planned[side] = false,
+        if p.stroke.is_none() {
+            self.home_planned[side] = false;
+        }
+    }
+
+    /// The refusal when neither arm can make room for the other: both arms' states.
+    fn blocked(&self) -> SchedError {
+        let state =
+            |side: Side| {
+                let arm = &self.res.timelines[side];
+                let tip = self.res.planners[side].tip_canvas_mm(&arm.q_end());
+                let last = arm.segments.iter().rev().find(|s| s.moving()).map_or(
+                    "parked".to_string(),
+                    |s| match &s.activity {
+                        Activity::Stroke { stroke } => format!("after stroke {stroke}"),
+                        Activity::Rack { .. } => "after a pen change".into(),
+                        Activity::Retreat => "after a retreat".into(),
+                        Activity::Home => "home".into(),
+                        Activity::Travel { .. } | Activity::Wait => "pen up".into(),
+                    },
+                );
+                let next = match self.pending[side].as_ref().and_then(|p| p.stroke) {
+                    Some(j) => format!("next stroke {j}"),
+                    None => "done".into(),
+                };
+                format!(
+                    "{side} arm {last} at {:.0} s, pen tip at ({:.0}, {:.0}) mm, {next}",
+                    arm.end_s(),
+                    tip[0],
+                    tip[1]
+                )
+            };
+        SchedError::Blocked {
+            left: state(Side::Left),
+            right: state(Side::Right),
+            gap_mm: 1e3 * self.res.parked.left.gap(&self.res.parked.right),
+            need_mm: self.res.clearance_mm,
         }
     }
 }
@@ -470,17 +624,12 @@ pub fn schedule(
     Scheduler::new(plan, placement, params, overrides)?.run()
 }
 
-/// Consecutive stalls (no job granted) before the run is refused.
-const MAX_STALLS: usize = 6;
+/// A small time (s): a job that starts within it of its arm being free does not wait.
+const NO_WAIT_S: f64 = 1e-9;
 
-fn blocked(clearance_mm: f64) -> SchedError {
-    SchedError::Param {
-        name: "clearance_mm",
-        reason: format!(
-            "the arms block each other: neither can make room for the other ({clearance_mm:.0} mm apart needed)"
-        ),
-    }
-}
+/// Consecutive stalls (no job granted) before an arm goes back to its parking place for the
+/// other to draw alone.
+const MAX_STALLS: usize = 6;
 
 /// Makespan (s) of one arm drawing every stroke in plan order (pen changes at its own rack),
 /// or `None` if that arm cannot reach every stroke.
@@ -509,293 +658,4 @@ pub fn single_arm_makespan(plan: &Plan, placement: &Placement, side: Side) -> Op
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::testing::{placement, plan};
-    use crate::timeline::Segment;
-
-    fn scheduled(overrides: &Overrides) -> Schedule {
-        let p = placement();
-        schedule(plan(), p, &SchedParams::for_placement(p), overrides).unwrap()
-    }
-
-    fn default_schedule() -> &'static Schedule {
-        static S: std::sync::OnceLock<Schedule> = std::sync::OnceLock::new();
-        S.get_or_init(|| scheduled(&Overrides::default()))
-    }
-
-    fn close(a: &Joints, b: &Joints) -> bool {
-        (0..ld_kin::JOINTS).all(|j| (a[j] - b[j]).abs() < 1e-9)
-    }
-
-    #[test]
-    fn the_arm_stands_in_the_slot_while_the_gripper_works() {
-        use crate::moves::GRIP_S;
-        use crate::timeline::RackStep;
-        let mut grips = 0;
-        for (side, arm) in default_schedule().timeline.arms.iter() {
-            for (i, seg) in arm.segments.iter().enumerate() {
-                let Activity::Rack { step, .. } = seg.activity else {
-                    continue;
-                };
-                if seg.path.is_none() || !matches!(step, RackStep::Pick | RackStep::Place) {
-                    continue;
-                }
-                // right after the pick or place: GRIP_S standing where it ended, then the lift
-                let hold = &arm.segments[i + 1];
-                assert_eq!(hold.activity, seg.activity, "{side} {i}");
-                assert!(hold.path.is_none() && !hold.zones.is_empty());
-                assert!((hold.duration_s - GRIP_S).abs() < 1e-12);
-                assert!((hold.t0_s - seg.t1_s()).abs() < 1e-9);
-                assert!(close(&hold.q_start, &seg.q_at(seg.t1_s())));
-                let next = &arm.segments[i + 2].activity;
-                assert!(
-                    matches!(
-                        next,
-                        Activity::Rack {
-                            step: RackStep::Lift,
-                            ..
-                        }
-                    ),
-                    "{side} {i}: {next:?}"
-                );
-                grips += 1;
-            }
-        }
-        assert!(grips > 2, "{grips} picks and places");
-    }
-
-    #[test]
-    fn segments_are_back_to_back_and_joint_states_continuous() {
-        let sched = default_schedule();
-        for side in Side::BOTH {
-            let arm = sched.timeline.arm(side);
-            assert!(!arm.segments.is_empty(), "{side} arm does nothing");
-            let (mut t, mut q) = (0.0, arm.q0);
-            for (i, seg) in arm.segments.iter().enumerate() {
-                assert!(
-                    (seg.t0_s - t).abs() < 1e-9,
-                    "{side} segment {i} starts at {} s, the previous ended at {t} s",
-                    seg.t0_s
-                );
-                assert!(seg.duration_s >= 0.0);
-                assert!(
-                    close(&seg.q_start, &q),
-                    "{side} segment {i} ({:?}) starts at {:?}, the arm was at {q:?}",
-                    seg.activity,
-                    seg.q_start
-                );
-                if let Some(path) = &seg.path {
-                    assert!(close(&path.q_at(0.0), &seg.q_start));
-                    assert!((path.duration_s() - seg.duration_s).abs() < 1e-9);
-                }
-                t = seg.t1_s();
-                q = seg.q_at(t);
-            }
-            // both arms start and end parked
-            let park = crate::moves::park_state(placement(), side).unwrap();
-            assert!(close(&arm.q0, &park) && close(&arm.q_end(), &park));
-        }
-    }
-
-    #[test]
-    fn an_arm_fetches_its_pen_while_it_waits_for_the_other() {
-        // the pen change is granted on its own, as soon as the arm is free: a wait for the
-        // other arm comes after the rack visit (above the rack), never before it
-        let scene = ld_core::synthetic::scene(128, 128);
-        let params = ld_core::PlanParams {
-            n: 80,
-            k: Some(4),
-            ..ld_core::PlanParams::default()
-        };
-        let plan = ld_core::plan_scene(&scene, &params, &mut |_, _, _| {})
-            .unwrap()
-            .plan;
-        let p = placement();
-        let sched = schedule(
-            &plan,
-            p,
-            &SchedParams::for_placement(p),
-            &Overrides::default(),
-        )
-        .unwrap();
-        let (mut pen_changes, mut waits) = (0, 0);
-        for side in Side::BOTH {
-            let segs = &sched.timeline.arm(side).segments;
-            waits += segs.iter().filter(|s| s.activity == Activity::Wait).count();
-            for w in segs.windows(2) {
-                if let Activity::Rack {
-                    step: crate::timeline::RackStep::ToSlot,
-                    ..
-                } = w[1].activity
-                {
-                    pen_changes += 1;
-                    assert!(
-                        w[0].activity != Activity::Wait,
-                        "{side} arm waits {:.2} s at {:.2} s, then changes pens",
-                        w[0].duration_s,
-                        w[0].t0_s
-                    );
-                }
-            }
-        }
-        assert!(
-            pen_changes > 10 && waits > 5,
-            "{pen_changes} rack visits, {waits} waits"
-        );
-    }
-
-    #[test]
-    fn every_stroke_is_drawn_once_by_its_arm_in_plan_order() {
-        let sched = default_schedule();
-        let n = plan().strokes.len();
-        let mut drawn: Vec<Option<Side>> = vec![None; n];
-        for side in Side::BOTH {
-            let mut last: Option<usize> = None;
-            for seg in &sched.timeline.arm(side).segments {
-                let Activity::Stroke { stroke } = seg.activity else {
-                    continue;
-                };
-                assert_eq!(drawn[stroke], None, "stroke {stroke} drawn twice");
-                drawn[stroke] = Some(side);
-                assert_eq!(sched.assignments[stroke].side, side);
-                assert!(
-                    last.is_none_or(|l| l < stroke),
-                    "{side}: {last:?} before {stroke}"
-                );
-                last = Some(stroke);
-                let st = sched.stroke_times_s[stroke];
-                assert_eq!((st.start_s, st.end_s), (seg.t0_s, seg.t1_s()));
-            }
-        }
-        assert!(drawn.iter().all(Option::is_some), "{drawn:?}");
-        // both arms draw on this plan (each its half)
-        assert!(drawn.contains(&Some(Side::Left)) && drawn.contains(&Some(Side::Right)));
-    }
-
-    /// Every pair of windows of the two arms that overlap in time: their zones and times.
-    fn overlapping_windows(
-        sched: &Schedule,
-        mut each: impl FnMut(&Segment, &Zone, &Segment, &Zone),
-    ) {
-        let tl = &sched.timeline;
-        for a in &tl.arms.left.segments {
-            for b in &tl.arms.right.segments {
-                if a.t0_s >= b.t1_s() - 1e-9 || b.t0_s >= a.t1_s() - 1e-9 {
-                    continue;
-                }
-                for za in &a.zones {
-                    for zb in &b.zones {
-                        let (a0, a1) = (a.t0_s + za.t0_s, a.t0_s + za.t1_s);
-                        let (b0, b1) = (b.t0_s + zb.t0_s, b.t0_s + zb.t1_s);
-                        if a0 < b1 - 1e-9 && b0 < a1 - 1e-9 {
-                            each(a, za, b, zb);
-                        }
-                    }
-                }
-            }
-        }
-    }
-
-    #[test]
-    fn windows_of_the_two_arms_that_overlap_in_time_keep_the_clearance() {
-        let sched = default_schedule();
-        let need_m = 1e-3 * SchedParams::for_placement(placement()).clearance_mm;
-        let mut pairs = 0;
-        overlapping_windows(sched, |a, za, b, zb| {
-            pairs += 1;
-            assert!(
-                za.clear_of(zb, need_m),
-                "{:.0} mm apart: left {:?} at {:.2} s, right {:?} at {:.2} s",
-                1e3 * za.gap(zb),
-                a.activity,
-                a.t0_s,
-                b.activity,
-                b.t0_s
-            );
-        });
-        // the arms do work at the same time
-        assert!(pairs > 0);
-    }
-
-    #[test]
-    fn shared_strokes_are_drawn_while_the_other_arm_stands_still() {
-        let n = plan().strokes.len();
-        let overrides = Overrides {
-            shared: (0..n).map(|i| i % 2 == 0).collect(),
-            ..Overrides::default()
-        };
-        let sched = scheduled(&overrides);
-        let tl = &sched.timeline;
-        let mut shared_drawn = 0;
-        for side in Side::BOTH {
-            for seg in &tl.arm(side).segments {
-                let Activity::Stroke { stroke } = seg.activity else {
-                    continue;
-                };
-                assert_eq!(seg.shared, stroke % 2 == 0, "stroke {stroke}");
-                assert_eq!(sched.assignments[stroke].shared, seg.shared);
-                if !seg.shared {
-                    continue;
-                }
-                shared_drawn += 1;
-                for o in &tl.arm(side.other()).segments {
-                    let overlap = o.t0_s < seg.t1_s() - 1e-9 && seg.t0_s < o.t1_s() - 1e-9;
-                    assert!(
-                        !(overlap && o.moving()),
-                        "{} arm {:?} at {:.2}..{:.2} s during shared stroke {stroke} at {:.2}..{:.2} s",
-                        side.other(),
-                        o.activity,
-                        o.t0_s,
-                        o.t1_s(),
-                        seg.t0_s,
-                        seg.t1_s()
-                    );
-                }
-            }
-        }
-        assert_eq!(shared_drawn, n.div_ceil(2));
-    }
-
-    #[test]
-    fn one_arm_alone_draws_everything_and_the_other_stays_parked() {
-        let overrides = Overrides {
-            only: Some(Side::Left),
-            ..Overrides::default()
-        };
-        let sched = scheduled(&overrides);
-        assert!(sched.assignments.iter().all(|a| a.side == Side::Left));
-        let right = sched.timeline.arm(Side::Right);
-        assert!(right.segments.iter().all(|s| !s.moving()));
-        let strokes = sched.timeline.arm(Side::Left).segments.iter();
-        let drawn = strokes.filter(|s| matches!(s.activity, Activity::Stroke { .. }));
-        assert_eq!(drawn.count(), plan().strokes.len());
-    }
-
-    #[test]
-    fn an_empty_plan_and_parameters_out_of_range_are_refused() {
-        let p = placement();
-        let mut empty = plan().clone();
-        empty.strokes.clear();
-        let params = SchedParams::for_placement(p);
-        let e = schedule(&empty, p, &params, &Overrides::default()).unwrap_err();
-        assert!(matches!(e, SchedError::Plan { .. }), "{e}");
-        for bad in [-1.0, f64::NAN, f64::INFINITY] {
-            let params = SchedParams {
-                clearance_mm: bad,
-                ..SchedParams::for_placement(p)
-            };
-            let e = schedule(plan(), p, &params, &Overrides::default()).unwrap_err();
-            assert!(
-                matches!(
-                    e,
-                    SchedError::Param {
-                        name: "clearance_mm",
-                        ..
-                    }
-                ),
-                "{e}"
-            );
-        }
-    }
-}
+mod tests;

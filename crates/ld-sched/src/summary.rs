@@ -58,6 +58,9 @@ pub struct Summary {
     pub makespan_s: f64,
     /// The two arms' makespan when both were scheduled (s; `None` if only one arm was).
     pub two_arm_makespan_s: Option<f64>,
+    /// One arm drew everything because the two arms could not be kept apart (they blocked
+    /// each other, or stayed too close after the last verification round).
+    pub one_arm_fallback: bool,
     /// One arm drawing everything (s).
     pub single_arm_makespan_s: f64,
     /// How the single-arm figure was found.
@@ -76,6 +79,15 @@ pub struct Summary {
     pub pen_changes: PerArm<usize>,
     /// Retreats per arm (moves out of the other arm's way).
     pub retreats: PerArm<usize>,
+    /// What the look-ahead did per arm: strokes drawn ahead of one that had to wait for the
+    /// other arm.
+    pub drawn_ahead: PerArm<usize>,
+    /// Strokes of the overlap band each arm drew although the other arm's half holds most of
+    /// them (given to the arm that held their pen, saving the other a pen change).
+    pub band_to_other: PerArm<usize>,
+    /// Times each arm went back to its parking place so that the other could draw alone
+    /// (neither arm could make room for the other otherwise): the one-arm-at-a-time fallback.
+    pub parked_for_other: PerArm<usize>,
     /// Pen-tip path length with the pen up, per arm (mm).
     pub pen_up_travel_mm: PerArm<f64>,
     /// Pen-tip path length with the pen down, per arm (mm).
@@ -136,6 +148,14 @@ impl Summary {
     pub fn with_arms(mut self, drawn_by: Arms, two_arm_makespan_s: Option<f64>) -> Self {
         self.arms = drawn_by;
         self.two_arm_makespan_s = two_arm_makespan_s;
+        self
+    }
+}
+
+impl Summary {
+    /// Records that one arm drew everything because the two could not be kept apart.
+    pub fn with_one_arm_fallback(mut self, fallback: bool) -> Self {
+        self.one_arm_fallback = fallback;
         self
     }
 }
@@ -228,6 +248,7 @@ impl Summary {
             arms: Arms::Both,
             makespan_s: makespan,
             two_arm_makespan_s: Some(makespan),
+            one_arm_fallback: false,
             single_arm_makespan_s: single.makespan_s,
             single_arm_method: single.method.clone(),
             makespan_ratio: makespan / single.makespan_s,
@@ -237,6 +258,9 @@ impl Summary {
             rounds,
             pen_changes: sched.pen_changes,
             retreats: sched.retreats,
+            drawn_ahead: sched.drawn_ahead,
+            band_to_other: sched.band_to_other,
+            parked_for_other: sched.parked_for_other,
             pen_up_travel_mm: figures.map(|f| f.pen_up_mm),
             pen_down_mm: figures.map(|f| f.pen_down_mm),
             wait_s: figures.map(|f| f.wait_s),

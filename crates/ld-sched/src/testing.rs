@@ -1,4 +1,4 @@
-//! Fixtures shared by the unit tests: a small synthetic plan and the built-in cell, each made
+//! Fixtures shared by the unit tests: small synthetic plans and the built-in cell, each made
 //! once per test binary.
 
 use std::sync::OnceLock;
@@ -14,6 +14,25 @@ pub(crate) fn plan() -> &'static Plan {
         let params = PlanParams {
             n: 16,
             k: Some(3),
+            ..PlanParams::default()
+        };
+        match ld_core::plan_scene(&scene, &params, &mut |_, _, _| {}) {
+            Ok(out) => out.plan,
+            Err(e) => panic!("synthetic plan: {e}"),
+        }
+    })
+}
+
+/// A 160-stroke, 4-colour plan of the synthetic 128 × 128 scene with `group_colors`: long
+/// colour runs, both arms near the middle line at once (the look-ahead has work to do).
+pub(crate) fn grouped_plan() -> &'static Plan {
+    static PLAN: OnceLock<Plan> = OnceLock::new();
+    PLAN.get_or_init(|| {
+        let scene = ld_core::synthetic::scene(128, 128);
+        let params = PlanParams {
+            n: 160,
+            k: Some(4),
+            group_colors: true,
             ..PlanParams::default()
         };
         match ld_core::plan_scene(&scene, &params, &mut |_, _, _| {}) {

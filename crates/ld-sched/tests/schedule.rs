@@ -1,5 +1,6 @@
 //! Properties of the scheduler on random small plans with the built-in cell: every stroke is
-//! drawn exactly once, by the arm it is assigned to, in plan order per arm; the two arms'
+//! drawn exactly once, by the arm it is assigned to, in plan order per arm up to the bounded
+//! look-ahead; the two arms'
 //! reserved zones never overlap in time; shared strokes are drawn while the other arm stands
 //! still; the verified run is safe. And the verification is honest: raising the margin until
 //! it exceeds the minimum separation makes it report a violation, at that distance.
@@ -12,7 +13,7 @@ use ld_core::{Plan, PlanParams, Stroke};
 use ld_kin::{PerArm, Placement, Side};
 use ld_sched::body::ArmBody;
 use ld_sched::handshake::{SyncPoint, Window, sync_points, sync_points_where, windows};
-use ld_sched::scheduler::Overrides;
+use ld_sched::scheduler::{LOOK_AHEAD_STROKES, Overrides};
 use ld_sched::zones::{Cuts, Zone};
 use ld_sched::{Activity, RunParams, SchedError, Segment, schedule, verify};
 use proptest::prelude::*;
@@ -113,20 +114,32 @@ proptest! {
         let mut params = RunParams::for_placement(p);
         params.sched.centre_band_mm = band;
         let sched = schedule(&plan, p, &params.sched, &Overrides::default()).unwrap();
-        // every stroke exactly once, by its arm, in plan order per arm
+        // every stroke exactly once, by its arm, in plan order per arm but for the
+        // look-ahead: a stroke drawn before an earlier one of its arm has that one's pen, and
+        // at most LOOK_AHEAD_STROKES are drawn ahead of it
         let mut seen = vec![0usize; plan.strokes.len()];
         for side in Side::BOTH {
             let arm = sched.timeline.arm(side);
-            let mut last: Option<usize> = None;
             let mut t = 0.0;
+            let mut order = Vec::new();
             for seg in &arm.segments {
                 prop_assert!((seg.t0_s - t).abs() < 1e-9, "segments back to back");
                 t = seg.t1_s();
                 if let Activity::Stroke { stroke } = seg.activity {
                     seen[stroke] += 1;
                     prop_assert_eq!(sched.assignments[stroke].side, side);
-                    prop_assert!(last.is_none_or(|l| l < stroke), "plan order kept per arm");
-                    last = Some(stroke);
+                    order.push(stroke);
+                }
+            }
+            let mut mine = order.clone();
+            mine.sort_unstable();
+            for (p, &s) in order.iter().enumerate() {
+                let done = &order[..p];
+                let Some(&e) = mine.iter().find(|k| !done.contains(k)) else { continue };
+                if s > e {
+                    prop_assert_eq!(plan.strokes[s].color, plan.strokes[e].color, "{} ahead of {}", s, e);
+                    let ahead = done.iter().filter(|&&k| k > e).count() + 1;
+                    prop_assert!(ahead <= LOOK_AHEAD_STROKES, "{} strokes ahead of {}", ahead, e);
                 }
             }
         }
@@ -259,7 +272,9 @@ fn arms_draw_at_the_same_canvas_x_at_once_when_their_bodies_are_apart() {
         strokes.push((vec![[34.0, 60.0 - k as f32], [36.0, 60.0 - k as f32]], 0));
     }
     let plan = plan_with(strokes);
-    let params = RunParams::for_placement(&p);
+    let mut params = RunParams::for_placement(&p);
+    // each arm its half (else the arm holding the pen draws the whole band of this small plan)
+    params.sched.band_by_pen = false;
     let sched = schedule(&plan, &p, &params.sched, &Overrides::default()).unwrap();
     let drawing = |side: Side| -> Vec<(f64, f64)> {
         sched
@@ -411,6 +426,9 @@ fn two_arm_run(strokes: Vec<(Vec<[f32; 2]>, usize)>) -> ld_sched::Run {
     let mut params = RunParams::for_placement(&p);
     params.single_arm = false;
     params.arms = ld_sched::Arms::Both;
+    // each arm its half: on plans this small one arm would draw the whole band with the pen
+    // it holds, and the arms would seldom meet
+    params.sched.band_by_pen = false;
     ld_sched::run(&plan, &p, &params).unwrap()
 }
 
