@@ -440,7 +440,8 @@ impl<'a> ArmPlanner<'a> {
     }
 
     /// Travel to above the stroke's first point (a joint move when coming from the rack, a
-    /// straight pen-up line otherwise), then the stroke.
+    /// straight pen-up line otherwise, or the rack's ways where the joints cannot follow the
+    /// line), then the stroke.
     pub fn stroke(
         &mut self,
         index: usize,
@@ -466,8 +467,17 @@ impl<'a> ArmPlanner<'a> {
             let color = self.holding.unwrap_or(0);
             self.pen_up_move(&hover, &ctx("travel from the rack"), start_past, color)?
         } else {
-            p.plan_travel(side, &self.q, &hover)
-                .map_err(|e| SchedError::kin(ctx("travel"), e))?
+            match p.plan_travel(side, &self.q, &hover) {
+                Ok(travel) => travel,
+                // a straight line the joints cannot follow (a wrist turning too fast near a
+                // singular pose): the other ways of the move from the rack
+                Err(e) => {
+                    let start_past = self.past_middle_mm(&self.q).max(0.0);
+                    let color = self.holding.unwrap_or(0);
+                    self.pen_up_move(&hover, &ctx("travel"), start_past, color)
+                        .map_err(|_| SchedError::kin(ctx("travel"), e))?
+                }
+            }
         };
         if travel.samples.len() > 1 {
             out.push(self.finish(Activity::Travel { stroke: index }, &travel)?);

@@ -510,4 +510,35 @@ mod tests {
         }
         assert!("both arms".parse::<Arms>().is_err());
     }
+
+    #[test]
+    fn a_run_mcap_gives_the_strokes_in_the_order_they_are_drawn() {
+        let (plan, p) = (plan(), placement());
+        let mut params = RunParams::for_placement(p);
+        params.single_arm = false;
+        let r = run(plan, p, &params).unwrap();
+        let trace = crate::trace::TraceParams {
+            rate_hz: 10.0,
+            ..crate::trace::TraceParams::default()
+        };
+        let bytes = crate::trace::run_mcap_bytes(plan, p, &r, &trace).unwrap();
+        let drawn = in_logged_order(plan.clone(), &bytes).unwrap();
+        // every stroke once, by its planned start, renumbered in that order
+        let starts = &r.schedule.stroke_times_s;
+        let mut expected: Vec<usize> = (0..plan.strokes.len()).collect();
+        expected.sort_by(|&a, &b| starts[a].start_s.total_cmp(&starts[b].start_s));
+        assert_ne!(
+            expected,
+            (0..plan.strokes.len()).collect::<Vec<_>>(),
+            "plan order"
+        );
+        assert_eq!(drawn.strokes.len(), plan.strokes.len());
+        for (k, (s, &j)) in drawn.strokes.iter().zip(&expected).enumerate() {
+            assert_eq!(s.index, k);
+            assert_eq!(s.points, plan.strokes[j].points, "stroke {k}: plan's {j}");
+        }
+        // a JSON plan keeps its order
+        let same = in_logged_order(plan.clone(), b"{}").unwrap();
+        assert_eq!(same.strokes, plan.strokes);
+    }
 }

@@ -173,6 +173,20 @@ fn no_plan_is_refused_at_any_margin_or_tilt() {
     report(&plans, &[(25.0, 25.0), (50.0, 0.0), (80.0, 25.0)]);
 }
 
+#[test]
+fn a_travel_whose_straight_line_the_joints_cannot_follow_is_planned_another_way() {
+    // at this margin one arm's straight pen-up travel to a stroke passes where a wrist joint
+    // would turn more than the path allows between samples
+    let plan = synthetic(64, 500, 5, 15, true);
+    report(
+        &[(
+            "synthetic 64 px, 500 strokes, k 5, grouped, seed 15".into(),
+            plan,
+        )],
+        &[(80.0, 25.0)],
+    );
+}
+
 /// Every `plan.mcap` under `dir`.
 fn plans_under(dir: &Path, out: &mut Vec<PathBuf>) {
     let Ok(entries) = std::fs::read_dir(dir) else {
