@@ -14,7 +14,7 @@
 //! **Look-ahead.** While an arm's next stroke must wait for the other arm, it may draw a
 //! later stroke of its own instead ([`Dispatch::look_ahead`]): one of the next
 //! [`LOOK_AHEAD_STROKES`] of its strokes, in the same block of the plan as the waiting one —
-//! the same depth frame and grid cell, or with `group_colors` the same colour run — with the
+//! the same depth frame and grid cell, with `group_colors` also the same colour run — with the
 //! pen it holds; and never while it has drawn [`LOOK_AHEAD_STROKES`] strokes ahead of its
 //! earliest one not yet drawn. So each arm's order stays the plan's at the scale a viewer
 //! sees: a stroke is drawn at most that many of the arm's strokes early, and within its block.
@@ -48,8 +48,8 @@ struct StrokeInfo {
     pen: usize,
     /// Its run of consecutive strokes with one pen, in plan order.
     pen_run: usize,
-    /// Its block: the run of consecutive strokes of one frame and grid cell, or one colour
-    /// run of a frame with `group_colors`.
+    /// Its block: the run of consecutive strokes of one frame and grid cell (and one colour
+    /// with `group_colors`).
     block: usize,
     /// Estimated time to travel to it and draw it (s).
     est_s: f64,
@@ -156,7 +156,7 @@ impl Dispatch {
                     pen_run += 1;
                 }
                 let new_block = if grouped {
-                    prev_pen != pen || frame != s.frame
+                    prev_pen != pen || frame != s.frame || prev_cell != cell_rc
                 } else {
                     frame != s.frame || prev_cell != cell_rc
                 };
@@ -232,7 +232,7 @@ impl Dispatch {
         self.owner[j]
     }
 
-    /// The block of stroke `j` (its frame and grid cell, or its colour run with
+    /// The block of stroke `j` (its frame and grid cell, and its colour run with
     /// `group_colors`).
     #[cfg(test)]
     pub(crate) fn block(&self, j: usize) -> usize {
