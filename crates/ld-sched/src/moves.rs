@@ -42,22 +42,45 @@ pub fn park_state(placement: &Placement, side: Side) -> Result<Joints> {
 /// margin.
 pub const ZONE_STEP_RAD: f64 = 0.03;
 
+/// How far a joint may turn back between the samples at which a motion's zones are measured
+/// (rad): the chord argument of [`ZONE_STEP_RAD`] holds for joints that turn one way, and a
+/// path that goes out and comes back (a pen going down to the paper and up again, a curved
+/// stroke) is measured where a joint has come back this much from its furthest since the last
+/// measured sample, so that the states in between stay within 2 mm of the chords at 1 m.
+pub const ZONE_TURN_RAD: f64 = 0.002;
+
+/// How much nearer than it stands a retreat's path may measure (m): the path's first window
+/// holds the pose the arm stands in, measured again from the path's first sample, and may
+/// come out nearer by a rounding error (1e-16 m).
+pub const ROUNDING_M: f64 = 1e-9;
+
 /// Room a pen-up move leaves to each joint's limits at its end when it can (rad).
 pub const LIMIT_ROOM_RAD: f64 = 1.0;
 
 /// The samples of a path at which the arm's body is measured, with their indices: the first,
 /// the last, and every one where some joint has moved at least [`ZONE_STEP_RAD`] since the
-/// last one measured.
+/// last one measured, or has come back [`ZONE_TURN_RAD`] from the furthest it went since.
 fn measured(samples: &[PathSample]) -> impl Iterator<Item = (usize, &PathSample)> {
     let n = samples.len();
     let mut last: Option<Joints> = None;
+    // per joint, the furthest it has moved from the last measured state
+    let mut furthest = [0.0f64; JOINTS];
     samples.iter().enumerate().filter(move |(k, s)| {
         let due = match &last {
             None => true,
-            Some(l) => k + 1 == n || (0..JOINTS).any(|j| (s.q[j] - l[j]).abs() >= ZONE_STEP_RAD),
+            Some(l) => {
+                let mut due = k + 1 == n;
+                for j in 0..JOINTS {
+                    let d = (s.q[j] - l[j]).abs();
+                    due |= d >= ZONE_STEP_RAD || furthest[j] - d >= ZONE_TURN_RAD;
+                    furthest[j] = furthest[j].max(d);
+                }
+                due
+            }
         };
         if due {
             last = Some(s.q);
+            furthest = [0.0; JOINTS];
         }
         due
     })
@@ -143,6 +166,13 @@ impl<'a> ArmPlanner<'a> {
     fn measure(&mut self, q: &Joints) {
         self.body
             .shapes_into(self.placement, q, &mut self.caps, &mut self.boxes);
+    }
+
+    /// The pen tip at `q` in canvas mm (x right, y up the image).
+    pub fn tip_canvas_mm(&self, q: &Joints) -> [f64; 2] {
+        let tip = self.placement.arm(self.side).world_from_tip(q);
+        let p = self.canvas_from_world * Point3::from(tip.translation.vector);
+        [p.x * 1e3, p.y * 1e3]
     }
 
     /// How far (mm) the world point `p_m` is past the middle line into the other half.
@@ -410,7 +440,8 @@ impl<'a> ArmPlanner<'a> {
     }
 
     /// Travel to above the stroke's first point (a joint move when coming from the rack, a
-    /// straight pen-up line otherwise), then the stroke.
+    /// straight pen-up line otherwise, or the rack's ways where the joints cannot follow the
+    /// line), then the stroke.
     pub fn stroke(
         &mut self,
         index: usize,
@@ -436,8 +467,17 @@ impl<'a> ArmPlanner<'a> {
             let color = self.holding.unwrap_or(0);
             self.pen_up_move(&hover, &ctx("travel from the rack"), start_past, color)?
         } else {
-            p.plan_travel(side, &self.q, &hover)
-                .map_err(|e| SchedError::kin(ctx("travel"), e))?
+            match p.plan_travel(side, &self.q, &hover) {
+                Ok(travel) => travel,
+                // a straight line the joints cannot follow (a wrist turning too fast near a
+                // singular pose): the other ways of the move from the rack
+                Err(e) => {
+                    let start_past = self.past_middle_mm(&self.q).max(0.0);
+                    let color = self.holding.unwrap_or(0);
+                    self.pen_up_move(&hover, &ctx("travel"), start_past, color)
+                        .map_err(|_| SchedError::kin(ctx("travel"), e))?
+                }
+            }
         };
         if travel.samples.len() > 1 {
             out.push(self.finish(Activity::Travel { stroke: index }, &travel)?);
@@ -474,9 +514,10 @@ impl<'a> ArmPlanner<'a> {
         let slot = self.holding.unwrap_or(0);
         // Where the arm stands may already be nearer the other than `need_m` (a job with
         // extra clearance asks for more than the two standing arms were granted): the way
-        // out then must not come any nearer than that.
+        // out then must not come any nearer than that (up to the rounding of measuring the
+        // same pose again).
         let here = self.zone_at(&start_q, 0.0, 0.0);
-        let floor_m = need_m.min(here.gap(avoid));
+        let floor_m = need_m.min(here.gap(avoid) - ROUNDING_M);
         // candidates in turn, the cheap test first: where it ends, clear of the job?
         for k in 1..=6 {
             let target = match k {
@@ -524,6 +565,48 @@ impl<'a> ArmPlanner<'a> {
         Ok(None)
     }
 
+    /// A pen-up move back to the parking place ([`park_state`]), the last way out of the other
+    /// arm's way: the body ends at least `need_m` clear of every zone in `clear_of` and sweeps
+    /// nothing nearer than `floor_m` to `avoid` (where the other arm stands). `None` if it
+    /// cannot.
+    pub fn park(
+        &mut self,
+        clear_of: &[Zone],
+        avoid: &Zone,
+        need_m: f64,
+        floor_m: f64,
+    ) -> Result<Option<PlannedMove>> {
+        let start_q = self.q;
+        let Ok(q_end) = park_state(self.placement, self.side) else {
+            return Ok(None);
+        };
+        if !self.stands_clear(&q_end, clear_of, need_m) {
+            return Ok(None);
+        }
+        let target = self.placement.arm(self.side).world_from_tip(&q_end);
+        let start_past = self.past_middle_mm(&start_q).max(0.0);
+        let what = self.ctx("back to its parking place");
+        let slot = self.holding.unwrap_or(0);
+        let Ok(path) = self.pen_up_move(&target, &what, start_past, slot) else {
+            return Ok(None);
+        };
+        // the path may end on another equivalent state: measure that one
+        if let Some(q) = path.last_q().copied()
+            && q != q_end
+            && !self.stands_clear(&q, clear_of, need_m)
+        {
+            return Ok(None);
+        }
+        let mv = self.finish(Activity::Retreat, &path)?;
+        let here = self.zone_at(&start_q, 0.0, 0.0);
+        let floor_m = floor_m.min(here.gap(avoid) - ROUNDING_M);
+        if mv.zones.iter().all(|z| z.clear_of(avoid, floor_m)) {
+            return Ok(Some(mv));
+        }
+        self.q = start_q;
+        Ok(None)
+    }
+
     /// `true` if the body standing at `q` is at least `need_m` from every zone in `zones`.
     fn stands_clear(&mut self, q: &Joints, zones: &[Zone], need_m: f64) -> bool {
         let here = self.zone_at(q, 0.0, 0.0);
@@ -550,6 +633,8 @@ impl<'a> ArmPlanner<'a> {
 
 #[cfg(test)]
 mod tests {
+    use ld_kin::PerArm;
+
     use super::*;
     use crate::scheduler::points_f64;
     use crate::testing::{placement, plan};
@@ -593,12 +678,17 @@ mod tests {
     /// Two arms standing pen-up near the middle line, `gap_mm` apart between their zones
     /// (left at canvas x = 80 - `dx_mm`, right at 80 + `dx_mm`, both at y = 100).
     fn standing_near_the_middle(dx_mm: f64) -> (ArmPlanner<'static>, Zone, f64) {
+        standing_near_the_middle_at(dx_mm, 100.0)
+    }
+
+    /// The same at canvas y = `y_mm`.
+    fn standing_near_the_middle_at(dx_mm: f64, y_mm: f64) -> (ArmPlanner<'static>, Zone, f64) {
         let p = placement();
         let canvas = [64.0, 64.0];
         let mut arms = Side::BOTH.map(|side| ArmPlanner::new(p, side, canvas).unwrap());
         for (planner, sign) in arms.iter_mut().zip([-1.0, 1.0]) {
             let side = planner.side;
-            let target = p.world_from_tip_on_canvas(side, [80.0 + sign * dx_mm, 100.0], 10.0);
+            let target = p.world_from_tip_on_canvas(side, [80.0 + sign * dx_mm, y_mm], 10.0);
             planner.q = p.ik_tip(side, &target, &planner.q).unwrap();
         }
         let [mut left, mut right] = arms;
@@ -640,6 +730,72 @@ mod tests {
         let end_gap = left.zone_at(&end, 0.0, 0.0).gap(&avoid);
         assert!(end_gap > gap_m, "it moved away: {end_gap} > {gap_m}");
         assert!(!close(&start, &end));
+    }
+
+    #[test]
+    fn arms_standing_nearer_than_a_serialised_stroke_asks_still_make_room() {
+        // where both arms stood when a plan of the camera photo (2000 strokes, k = 4) was once
+        // refused: 49.4 mm apart after their strokes near the middle line, each next stroke
+        // serialised by verification with 19 mm more clearance (57 mm); every way out started
+        // where the arm stood, and measuring that pose again came out 2.5e-16 m nearer
+        let p = placement();
+        let q_left = [
+            2.8491112502613274,
+            -1.1284529345857006,
+            2.386853621965494,
+            -3.249140036646869,
+            -1.4486395875925404,
+            -1.8372136367460774,
+        ];
+        let q_right = [
+            2.7321767513455613,
+            -1.1785151057063388,
+            2.5034224458839214,
+            -3.2999173079807056,
+            -1.4017593183498729,
+            1.1960960690817926,
+        ];
+        let canvas = [512.0, 512.0];
+        let mut arms = PerArm::from_fn(|side| ArmPlanner::new(p, side, canvas).unwrap());
+        arms.left.q = q_left;
+        arms.right.q = q_right;
+        let need_m = 0.057;
+        for side in Side::BOTH {
+            let q_other = arms[side.other()].q;
+            let avoid = arms[side.other()].zone_at(&q_other, 0.0, f64::INFINITY);
+            let planner = &mut arms[side];
+            let q = planner.q;
+            let gap_m = planner.zone_at(&q, 0.0, 0.0).gap(&avoid);
+            assert!(
+                gap_m > 0.038 && gap_m < need_m,
+                "{side}: {:.1} mm",
+                1e3 * gap_m
+            );
+            let mv = planner.retreat(&[], &avoid, need_m).unwrap();
+            assert!(mv.is_some(), "{side} arm cannot make room");
+            planner.q = q;
+        }
+    }
+
+    #[test]
+    fn an_arm_standing_nearer_than_asked_can_always_retreat_outwards() {
+        // wherever the arms stand near the middle line, nearer each other than a job asks:
+        // the way outwards starts where the arm stands — as near as it is, not nearer — and is
+        // never refused for measuring that standing pose again (the rounding of the same
+        // numbers computed twice)
+        let mut tried = 0;
+        for dx in [24.0, 27.0, 30.0, 33.0, 36.0, 40.0] {
+            for y in [40.0, 70.0, 100.0, 130.0, 160.0] {
+                let (mut left, avoid, gap_m) = standing_near_the_middle_at(dx, y);
+                let mv = left.retreat(&[], &avoid, gap_m + 0.015).unwrap();
+                assert!(
+                    mv.is_some(),
+                    "no retreat from {dx} mm off the middle at y = {y} mm"
+                );
+                tried += 1;
+            }
+        }
+        assert_eq!(tried, 30);
     }
 
     #[test]
