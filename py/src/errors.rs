@@ -275,6 +275,18 @@ pub(crate) fn sched_err(err: SchedError, path: Option<&std::path::Path>) -> PyEr
                 details.set_item("max_moves", *max_moves)?;
                 schedule_error("part too long", Some(arm))?
             }
+            SchedError::Blocked {
+                left,
+                right,
+                gap_mm,
+                need_mm,
+            } => {
+                details.set_item("left", left)?;
+                details.set_item("right", right)?;
+                details.set_item("gap_mm", *gap_mm)?;
+                details.set_item("need_mm", *need_mm)?;
+                schedule_error("arms block each other", None)?
+            }
             SchedError::Param { name, .. } => {
                 kwargs.set_item("parameter", *name)?;
                 "ScheduleParameterError"

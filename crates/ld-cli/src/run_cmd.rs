@@ -28,8 +28,8 @@ use ld_sched::report::{
 use ld_sched::trace::{JointSeries, TraceParams, write_run_mcap};
 use ld_sched::urscript::{MAX_MOVES_PER_PART, RunId, SyncTarget, check_max_moves};
 use ld_sched::{
-    Arms, PerArm, ProgramFiles, ProgramParams, RackSheet, RunParams, RunReport, RunTimings, SchedError,
-    SimReport, SimTimings, arm_program,
+    Arms, PerArm, ProgramFiles, ProgramParams, RackSheet, RunParams, RunReport, RunTimings,
+    SchedError, SimReport, SimTimings, arm_program,
 };
 
 use crate::BadInput;

@@ -108,6 +108,8 @@ fn outputs_of(cmd: &str) -> Vec<String> {
         want.extend(
             [
                 "executor",
+                "rack.md",
+                "rack.svg",
                 "run.mcap",
                 "run_summary.json",
                 "scripts",

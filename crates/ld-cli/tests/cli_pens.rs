@@ -344,8 +344,19 @@ fn a_run_with_pens_says_which_pen_goes_into_which_slot_of_which_arm() {
     let pens = write(dir.path(), "pens.toml", PENS);
     let out = dir.path().join("run");
     let o = ld_cli(&[
-        "run", "--scene", s(&scene), "--pens", &pens, "-k", "4", "-n", "120", "--group-colors",
-        "-o", s(&out), "--json",
+        "run",
+        "--scene",
+        s(&scene),
+        "--pens",
+        &pens,
+        "-k",
+        "4",
+        "-n",
+        "120",
+        "--group-colors",
+        "-o",
+        s(&out),
+        "--json",
     ]); // fmt: skip
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let summary: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
@@ -361,10 +372,16 @@ fn a_run_with_pens_says_which_pen_goes_into_which_slot_of_which_arm() {
             assert_eq!(pens_used[i]["name"].as_str(), Some(name), "{slot}");
             assert!(md.contains(&format!("| {} | {name} (", i + 1)), "{md}");
             let escaped = name.replace('&', "&amp;");
-            assert!(svg.contains(&format!("slot {}: {escaped} (", i + 1)), "{svg}");
+            assert!(
+                svg.contains(&format!("slot {}: {escaped} (", i + 1)),
+                "{svg}"
+            );
             strokes += slot["strokes"].as_u64().unwrap();
         }
     }
     assert_eq!(strokes, 120, "every stroke in one arm's rack");
-    assert!(md.contains("## left arm") && md.contains("## right arm"), "{md}");
+    assert!(
+        md.contains("## left arm") && md.contains("## right arm"),
+        "{md}"
+    );
 }

@@ -213,7 +213,10 @@ mod tests {
             arms: PerArm::new(vec![slot.clone()], vec![]),
         };
         let md = sheet.to_markdown();
-        assert!(md.contains("| 3 | red & <bold> (#c80a0a, 0.8 mm) | 7 |"), "{md}");
+        assert!(
+            md.contains("| 3 | red & <bold> (#c80a0a, 0.8 mm) | 7 |"),
+            "{md}"
+        );
         assert!(md.contains("## right arm\n\nNo pen"), "{md}");
         let svg = sheet.to_svg();
         assert!(svg.contains("slot 3: red &amp; &lt;bold&gt; (#c80a0a, 0.8 mm) — 7 strokes"));

@@ -177,7 +177,11 @@ class ScheduleError(LdError):
     ``reason`` says why: ``"plan"`` (no strokes, unusable canvas), ``"no rack slot"`` (a
     colour without a slot in the rack of the arm that draws it), ``"rack in other half"``,
     ``"pen change intrudes"``, ``"parameter"`` (see :class:`ScheduleParameterError`),
-    ``"unsafe"`` (verification still finds the arms too close after the allowed rounds) or
+    ``"unsafe"`` (verification still finds the arms too close after the allowed rounds),
+    ``"arms block each other"`` (neither arm can make room for the other; ``details``: each
+    arm's state ``left`` / ``right``, ``gap_mm``, ``need_mm``), ``"script"`` / ``"motion
+    strays"`` (an exported program that cannot be read back or leaves the verified path;
+    ``details``: ``file``, its line or step, ``distance_mm``, ``limit_mm``) or
     ``"part too long"`` (an arm moves more often than a script part may hold without
     stopping where the part could end; ``details``: ``file``, ``moves``, ``max_moves``);
     ``arm`` is ``"left"`` / ``"right"`` when one arm is concerned, ``stroke`` the (first)
