@@ -42,6 +42,10 @@ SUMMARY_KEYS = {
     "rounds",
     "pen_changes",
     "retreats",
+    "drawn_ahead",
+    "band_to_other",
+    "parked_for_other",
+    "one_arm_fallback",
     "pen_up_travel_mm",
     "pen_down_mm",
     "wait_s",
@@ -421,7 +425,9 @@ def test_rack_without_slot(plan: ldcore.Plan, sched: ldcore.Schedule) -> None:
     first_color = int(color[wanted].min())
     assert err.details["slots"] == 1 and err.details["color"] == first_color
     uses = wanted[color[wanted] == first_color]
-    assert err.stroke == int(uses[0]) and err.details["strokes"] == len(uses)
+    # the rack check counts the strokes of the arm's half; the schedule's dispatch may give the
+    # arm band strokes of the other half too (to the arm that holds their pen), never fewer
+    assert err.stroke == int(uses[0]) and 1 <= err.details["strokes"] <= len(uses)
 
 
 def test_unreachable_cell(plan: ldcore.Plan) -> None:
