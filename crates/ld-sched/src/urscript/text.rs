@@ -9,7 +9,7 @@ use ld_kin::{JOINTS, Joints, PerArm, Placement, Side};
 
 use crate::timeline::{ArmTimeline, Timeline};
 
-use super::body::{joints_str, program_bodies};
+use super::body::{Body, joints_str, program_bodies};
 use super::ids::{RunId, SyncTarget, plan_hash};
 
 /// One line of a program.
@@ -382,6 +382,16 @@ pub(super) fn programs_with(
     straight: bool,
 ) -> PerArm<String> {
     let bodies = program_bodies(placement, timeline, straight);
+    whole_programs(timeline, &bodies, sync, run_id)
+}
+
+/// Both arms' `bodies` as whole programs of one part each, with the plan hash of both.
+fn whole_programs(
+    timeline: &Timeline,
+    bodies: &PerArm<Body>,
+    sync: &SyncTarget,
+    run_id: RunId,
+) -> PerArm<String> {
     let hash = plan_hash(bodies.as_ref().map(|b| b.text.as_str()));
     PerArm::from_fn(|side| {
         let arm = timeline.arm(side);
@@ -406,18 +416,7 @@ pub(crate) fn fixed_step_programs(
     run_id: RunId,
 ) -> PerArm<String> {
     let bodies = super::body::fixed_step_bodies(placement, timeline);
-    let hash = plan_hash(bodies.as_ref().map(|b| b.text.as_str()));
-    PerArm::from_fn(|side| {
-        let arm = timeline.arm(side);
-        let part = PartOf {
-            n: 1,
-            of: 1,
-            entry: 0,
-            done: bodies[side].done,
-            start_q: arm.q0,
-        };
-        wrap(arm, side, &bodies[side].text, sync, run_id, &hash, part)
-    })
+    whole_programs(timeline, &bodies, sync, run_id)
 }
 
 /// The URScript program of `side`'s arm in `timeline` (one of [`programs`]).
