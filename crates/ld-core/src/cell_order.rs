@@ -7,9 +7,12 @@
 //! direction — nearest neighbour from the pen's position, then 2-opt, over stroke end points,
 //! with a stroke drawn end-to-start where that is shorter. A step that reads as a printer's
 //! scan line (on along the row, or back to the left of the next row: the step
-//! [`crate::evaluation::raster`] counts) costs a little extra, so that where two steps are
-//! about as short the tour takes the one that does not sweep rows; so does the step between
-//! the strokes' centres, so that attention stays where it is.
+//! [`crate::evaluation::raster`] counts, with a row band of 1 % of the canvas diagonal either
+//! way) costs extra travel ([`SCAN_LINE_WEIGHT_BANDS`]), so that where two steps are about as
+//! short the tour takes the one that does not sweep rows, and its steps are no more often
+//! scan-line steps than a random order's; so does the step between the strokes' centres, so
+//! that attention stays where it is. The step into a run's first stroke, from the stroke drawn
+//! before, is scored the same way.
 //!
 //! Where it happens: the tour needs the strokes' geometry, and a stroke's geometry is known
 //! only once it has been grown on the canvas. So the strokes are grown exactly as before (in
@@ -36,9 +39,22 @@ pub use crate::params::CellOrder;
 /// travel: continuing straight on costs nothing extra, a U-turn as much as this much travel.
 pub const TURN_WEIGHT_WIDTHS: f32 = 0.5;
 
-/// Extra cost of a scan-line step between consecutive strokes, in stroke widths of pen-up
-/// travel (the row band of the step test is one stroke width, as in the evaluation).
-pub const SCAN_LINE_WEIGHT_WIDTHS: f32 = 0.5;
+/// Extra cost of a scan-line step between consecutive strokes, in row bands
+/// ([`scan_line_band_px`]) of pen-up travel. Steps between near strokes are short, and a short
+/// step stays inside the row band more often than a long one: a tour that ignored direction
+/// would make about a third of its steps scan-line steps, where a random order of the same
+/// strokes makes about a quarter. Half a band of extra travel brings the tour to the random
+/// order's share (within about 0.01 on portraits at N = 2,000, where the band is some 14 px).
+pub const SCAN_LINE_WEIGHT_BANDS: f32 = 0.5;
+
+/// Height of the row band of the tour's scan-line step test, as a fraction of the canvas
+/// diagonal: a step stays on its row when it moves up or down by at most 1 % of the diagonal.
+pub const SCAN_LINE_BAND_DIAGONAL: f64 = 0.02;
+
+/// The row band (px) of the tour's scan-line step test on a canvas of `canvas_px` (w, h).
+pub fn scan_line_band_px(canvas_px: (usize, usize)) -> f32 {
+    (SCAN_LINE_BAND_DIAGONAL * (canvas_px.0 as f64).hypot(canvas_px.1 as f64)) as f32
+}
 
 /// Weight of the step between the strokes' centres (px per px of pen-up travel): a tour over
 /// end points alone may chain long strokes end to end and let attention wander from one
@@ -115,6 +131,24 @@ impl TourStroke {
     }
 }
 
+/// Where the pen stands when a tour starts: where the stroke drawn before left it, and that
+/// stroke's centre (so that the step into the tour's first stroke is scored like the others).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Entry {
+    pub pen: [f32; 2],
+    pub centre: [f32; 2],
+}
+
+impl Entry {
+    /// After drawing `s`.
+    pub fn after(s: &TourStroke) -> Self {
+        Self {
+            pen: s.end,
+            centre: s.centre,
+        }
+    }
+}
+
 /// One stroke of a tour: which, and whether it is drawn end-to-start.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Visit {
@@ -159,7 +193,7 @@ fn link_cost(a: &TourStroke, b: &TourStroke, turn_px: f32) -> f64 {
 
 struct Tour<'a> {
     strokes: &'a [TourStroke],
-    entry: Option<[f32; 2]>,
+    entry: Option<Entry>,
     turn_px: f32,
     /// Extra cost of a scan-line step (px of travel).
     scan_px: f64,
@@ -179,7 +213,10 @@ impl Tour<'_> {
                 link_cost(&self.at(p), &self.at(v), self.turn_px)
                     + self.place_cost(p.stroke, v.stroke)
             }
-            None => self.entry.map_or(0.0, |e| dist(e, self.at(v).start)),
+            None => self.entry.map_or(0.0, |e| {
+                dist(e.pen, self.at(v).start)
+                    + self.place_cost_at(e.centre, self.strokes[v.stroke].centre)
+            }),
         }
     }
 
@@ -188,7 +225,11 @@ impl Tour<'_> {
     /// the centres and, when it is a scan-line step, the scan-line penalty. Only the latter
     /// depends on which of the two comes first.
     fn place_cost(&self, a: usize, b: usize) -> f64 {
-        let (ca, cb) = (self.strokes[a].centre, self.strokes[b].centre);
+        self.place_cost_at(self.strokes[a].centre, self.strokes[b].centre)
+    }
+
+    /// [`Self::place_cost`] of the step from centre `ca` to centre `cb`.
+    fn place_cost_at(&self, ca: [f32; 2], cb: [f32; 2]) -> f64 {
         let scan = is_scan_line_step(
             [f64::from(ca[0]), f64::from(ca[1])],
             [f64::from(cb[0]), f64::from(cb[1])],
@@ -358,13 +399,19 @@ fn hilbert_order(strokes: &[TourStroke]) -> Vec<usize> {
 }
 
 /// The tour of one cell's strokes, given in raster order, with the pen starting at `entry`
-/// (the end of the stroke drawn before; `None` for the first stroke of a plan). `width_px`
-/// scales the turn penalty ([`TURN_WEIGHT_WIDTHS`]). Runs longer than [`MAX_TOUR_STROKES`]
-/// are toured piece by piece ([`TOUR_PIECE_STROKES`]).
+/// (after the stroke drawn before; `None` for the first stroke of a plan). `width_px` scales
+/// the turn penalty ([`TURN_WEIGHT_WIDTHS`]); `row_band_px`, the row band of the scan-line
+/// step test ([`scan_line_band_px`]), scales the scan-line one ([`SCAN_LINE_WEIGHT_BANDS`]). Runs
+/// longer than [`MAX_TOUR_STROKES`] are toured piece by piece ([`TOUR_PIECE_STROKES`]).
 ///
 /// Guarantee: the tour's pen-up travel ([`travel_px`]) is never longer than the raster
 /// order's (the raster order itself is returned when no tour found is shorter).
-pub fn tour(strokes: &[TourStroke], entry: Option<[f32; 2]>, width_px: f32) -> Vec<Visit> {
+pub fn tour(
+    strokes: &[TourStroke],
+    entry: Option<Entry>,
+    width_px: f32,
+    row_band_px: f32,
+) -> Vec<Visit> {
     let raster: Vec<Visit> = (0..strokes.len())
         .map(|stroke| Visit {
             stroke,
@@ -372,7 +419,7 @@ pub fn tour(strokes: &[TourStroke], entry: Option<[f32; 2]>, width_px: f32) -> V
         })
         .collect();
     if strokes.len() <= MAX_TOUR_STROKES {
-        return tour_whole(strokes, entry, width_px, raster);
+        return tour_whole(strokes, entry, width_px, row_band_px, raster);
     }
     let along = hilbert_order(strokes);
     let pieces = strokes.len().div_ceil(TOUR_PIECE_STROKES);
@@ -387,15 +434,16 @@ pub fn tour(strokes: &[TourStroke], entry: Option<[f32; 2]>, width_px: f32) -> V
                 reversed: false,
             })
             .collect();
-        for v in tour_whole(&geometry, pen, width_px, local) {
-            pen = Some(geometry[v.stroke].oriented(v.reversed).end);
+        for v in tour_whole(&geometry, pen, width_px, row_band_px, local) {
+            pen = Some(Entry::after(&geometry[v.stroke].oriented(v.reversed)));
             visits.push(Visit {
                 stroke: piece[v.stroke],
                 ..v
             });
         }
     }
-    if travel_px(strokes, &visits, entry) <= travel_px(strokes, &raster, entry) {
+    let pen = entry.map(|e| e.pen);
+    if travel_px(strokes, &visits, pen) <= travel_px(strokes, &raster, pen) {
         visits
     } else {
         raster
@@ -405,8 +453,9 @@ pub fn tour(strokes: &[TourStroke], entry: Option<[f32; 2]>, width_px: f32) -> V
 /// [`tour`] searched over the whole of `strokes` (`raster`: their visits in raster order).
 fn tour_whole(
     strokes: &[TourStroke],
-    entry: Option<[f32; 2]>,
+    entry: Option<Entry>,
     width_px: f32,
+    row_band_px: f32,
     raster: Vec<Visit>,
 ) -> Vec<Visit> {
     if strokes.len() < 2 && entry.is_none() {
@@ -416,8 +465,8 @@ fn tour_whole(
         strokes,
         entry,
         turn_px: TURN_WEIGHT_WIDTHS * width_px.max(0.0),
-        scan_px: f64::from(SCAN_LINE_WEIGHT_WIDTHS * width_px.max(0.0)),
-        row_band_px: f64::from(width_px.max(0.0)),
+        scan_px: f64::from(SCAN_LINE_WEIGHT_BANDS * row_band_px.max(0.0)),
+        row_band_px: f64::from(row_band_px.max(0.0)),
     };
     let first = match entry {
         // From the pen: the nearest stroke end.
@@ -445,7 +494,8 @@ fn tour_whole(
     } else {
         from_raster
     };
-    if travel_px(strokes, &best, entry) <= travel_px(strokes, &raster, entry) {
+    let pen = entry.map(|e| e.pen);
+    if travel_px(strokes, &best, pen) <= travel_px(strokes, &raster, pen) {
         best
     } else {
         raster
@@ -492,6 +542,7 @@ pub fn apply(
         })
         .collect();
     let run_key = |i: usize| run_keys[i];
+    let row_band_px = scan_line_band_px(canvas_px);
     let mut start = 0;
     while start < order.len() {
         let key = run_key(order[start]);
@@ -502,15 +553,16 @@ pub fn apply(
                 .count();
         let entry = start
             .checked_sub(1)
-            .and_then(|k| strokes[order[k]].points.last().copied());
+            .map(|k| Entry::after(&TourStroke::from_points(&strokes[order[k]].points)));
         let run: Vec<usize> = order[start..end].to_vec();
         let geometry: Vec<TourStroke> = run
             .iter()
             .map(|&i| TourStroke::from_points(&strokes[i].points))
             .collect();
-        for (slot, v) in order[start..end]
-            .iter_mut()
-            .zip(tour(&geometry, entry, params.width_px))
+        for (slot, v) in
+            order[start..end]
+                .iter_mut()
+                .zip(tour(&geometry, entry, params.width_px, row_band_px))
         {
             *slot = run[v.stroke];
             if v.reversed {
@@ -528,6 +580,11 @@ mod tests {
 
     fn seg(x0: f32, y0: f32, x1: f32, y1: f32) -> TourStroke {
         TourStroke::from_points(&[[x0, y0], [x1, y1]])
+    }
+
+    /// The pen at `p` after a dot at `p`.
+    fn pen_at(p: [f32; 2]) -> Entry {
+        Entry { pen: p, centre: p }
     }
 
     fn is_perm(v: &[Visit], n: usize) -> bool {
@@ -554,7 +611,7 @@ mod tests {
                 reversed: false,
             })
             .collect();
-        let t = tour(&strokes, None, 6.0);
+        let t = tour(&strokes, None, 6.0, 6.0);
         assert!(is_perm(&t, 6));
         let (tt, rt) = (
             travel_px(&strokes, &t, None),
@@ -568,8 +625,8 @@ mod tests {
         // The pen comes from x = -5 and stops at x = 10; the next stroke runs from x = 50
         // back to x = 12.
         let strokes = vec![seg(0.0, 0.0, 10.0, 0.0), seg(50.0, 0.0, 12.0, 0.0)];
-        let entry = Some([-5.0, 0.0]);
-        let t = tour(&strokes, entry, 6.0);
+        let entry = Some(pen_at([-5.0, 0.0]));
+        let t = tour(&strokes, entry, 6.0, 6.0);
         assert_eq!(
             t,
             vec![
@@ -583,7 +640,7 @@ mod tests {
                 }
             ]
         );
-        assert!((travel_px(&strokes, &t, entry) - 7.0).abs() < 1e-6);
+        assert!((travel_px(&strokes, &t, Some([-5.0, 0.0])) - 7.0).abs() < 1e-6);
     }
 
     #[test]
@@ -606,7 +663,7 @@ mod tests {
                 TourStroke::from_points(&[[x, y]])
             })
             .collect();
-        let t = tour(&strokes, None, 6.0);
+        let t = tour(&strokes, None, 6.0, 6.0);
         assert!(is_perm(&t, 16));
         let scan_steps = t
             .windows(2)
@@ -645,7 +702,7 @@ mod tests {
                 reversed: false,
             })
             .collect();
-        let t = tour(&strokes, Some([0.0, 0.0]), 6.0);
+        let t = tour(&strokes, Some(pen_at([0.0, 0.0])), 6.0, 6.0);
         assert!(is_perm(&t, strokes.len()));
         let (tt, rt) = (
             travel_px(&strokes, &t, Some([0.0, 0.0])),
@@ -661,12 +718,81 @@ mod tests {
         assert_eq!(seen.len(), 64 * 64);
     }
 
-    fn arb_cell() -> impl Strategy<Value = (Vec<TourStroke>, Option<[f32; 2]>)> {
+    /// The share of scan-line steps between the centres of `visits` in order (band `band_px`).
+    fn scan_share(strokes: &[TourStroke], visits: &[usize], band_px: f64) -> f64 {
+        let c = |i: usize| {
+            [
+                f64::from(strokes[i].centre[0]),
+                f64::from(strokes[i].centre[1]),
+            ]
+        };
+        let scan = visits
+            .windows(2)
+            .filter(|w| is_scan_line_step(c(w[0]), c(w[1]), band_px))
+            .count();
+        scan as f64 / (visits.len() - 1) as f64
+    }
+
+    #[test]
+    fn cells_of_near_strokes_are_not_toured_more_like_scan_lines_than_a_random_order() {
+        // A 512 × 512 canvas of 5 × 5 cells (102 px) as a plan at N = 2,000 fills them: in each,
+        // 60 strokes of 8 to 30 px in any direction with centres in a 50 × 50 px patch, given in
+        // raster order; the cells are toured one after the other, each entered from where the
+        // one before left the pen. Steps between near strokes are short, and a short step stays
+        // inside the row band (1 % of the diagonal either way) more often than a long one: a
+        // tour that ignores direction scores about 0.32 while a random order of all the
+        // strokes scores about 0.26. The tour must come within 0.03 of the random order (below
+        // it is no scan line either: the steps a scan line is made of are just rarer).
+        let band_px = scan_line_band_px((512, 512));
+        let mut rng = crate::rng::Rng::new(11, 0);
+        let mut strokes: Vec<TourStroke> = Vec::new();
+        let mut order: Vec<usize> = Vec::new();
+        let mut entry = None;
+        for cell in 0..25 {
+            let (x0, y0) = ((cell % 5) as f32 * 102.0, (cell / 5) as f32 * 102.0);
+            let (px, py) = (rng.unit_f64() as f32 * 52.0, rng.unit_f64() as f32 * 52.0);
+            let mut run: Vec<TourStroke> = (0..60)
+                .map(|_| {
+                    let x = x0 + px + rng.unit_f64() as f32 * 50.0;
+                    let y = y0 + py + rng.unit_f64() as f32 * 50.0;
+                    let a = rng.unit_f64() as f32 * std::f32::consts::TAU;
+                    let half = 4.0 + rng.unit_f64() as f32 * 11.0;
+                    let (dx, dy) = (half * a.cos(), half * a.sin());
+                    seg(x - dx, y - dy, x + dx, y + dy)
+                })
+                .collect();
+            run.sort_by(|a, b| {
+                let (ca, cb) = (a.centre, b.centre);
+                ca[1].total_cmp(&cb[1]).then(ca[0].total_cmp(&cb[0]))
+            });
+            let visits = tour(&run, entry, 6.0, band_px);
+            assert!(is_perm(&visits, run.len()));
+            if let Some(last) = visits.last() {
+                entry = Some(Entry::after(&run[last.stroke].oriented(last.reversed)));
+            }
+            order.extend(visits.iter().map(|v| strokes.len() + v.stroke));
+            strokes.extend(run);
+        }
+        let toured = scan_share(&strokes, &order, f64::from(band_px));
+        let random = (0..50)
+            .map(|_| {
+                rng.shuffle(&mut order);
+                scan_share(&strokes, &order, f64::from(band_px))
+            })
+            .sum::<f64>()
+            / 50.0;
+        assert!(
+            toured <= random + 0.03,
+            "tour {toured:.3} vs random {random:.3}"
+        );
+    }
+
+    fn arb_cell() -> impl Strategy<Value = (Vec<TourStroke>, Option<Entry>)> {
         let stroke = (0.0f32..100.0, 0.0f32..100.0, 0.0f32..6.3, 0.0f32..40.0)
             .prop_map(|(x, y, a, len)| seg(x, y, x + len * a.cos(), y + len * a.sin()));
         (
             proptest::collection::vec(stroke, 1..40),
-            proptest::option::of((0.0f32..100.0, 0.0f32..100.0).prop_map(|(x, y)| [x, y])),
+            proptest::option::of((0.0f32..100.0, 0.0f32..100.0).prop_map(|(x, y)| pen_at([x, y]))),
         )
     }
 
@@ -677,9 +803,10 @@ mod tests {
             let mut strokes = strokes;
             strokes.sort_by(|a, b| a.start[1].total_cmp(&b.start[1]).then(a.start[0].total_cmp(&b.start[0])));
             let raster: Vec<Visit> = (0..strokes.len()).map(|stroke| Visit { stroke, reversed: false }).collect();
-            let t = tour(&strokes, entry, 6.0);
+            let t = tour(&strokes, entry, 6.0, 12.0);
             prop_assert!(is_perm(&t, strokes.len()));
-            let (tt, rt) = (travel_px(&strokes, &t, entry), travel_px(&strokes, &raster, entry));
+            let pen = entry.map(|e| e.pen);
+            let (tt, rt) = (travel_px(&strokes, &t, pen), travel_px(&strokes, &raster, pen));
             prop_assert!(tt <= rt + 1e-9, "tour {} > raster {}", tt, rt);
         }
 
