@@ -10,7 +10,8 @@
 //! the measured body points ([`super::body_points`]) to their places at the nearest planned
 //! state, or on the way to a neighbouring one (joint-linear, at the point's projection in joint
 //! space): an upper bound of its distance to the trajectory. A point must lie within
-//! [`DEVIATION_LIMIT_MM`] of the trajectory, and each of its body's pieces
+//! [`PEN_DOWN_LIMIT_MM`] of the trajectory on a pen-down move, within [`DEVIATION_LIMIT_MM`]
+//! on a pen-up one, and each of its body's pieces
 //! ([`crate::zones::Zone`]) inside the box of its window's zone (the window whose planned
 //! time span holds the nearest planned state) grown by the tolerance the scheduler's
 //! clearance carries for the motion between measured states
@@ -35,12 +36,25 @@ use crate::zones::{Cuts, Zone};
 use super::body_points::{BodyPoints, deviation_m};
 use super::path::{ControllerPath, PieceKind};
 
-/// How far (mm) a point of the controller's path may lie from the verified trajectory: the
+/// How far (mm) a point of a pen-up move (a `movej` or its blend) may lie from the verified
+/// trajectory, and a program's start or a move's target from a planned state: the
 /// tolerance the scheduler's clearance carries for the motion between the states it measures
 /// ([`crate::scheduler::SAMPLE_TOLERANCE_MM`]), so a path within it keeps the clearance the
 /// verification counted on. (The pen-up waypoints keep a far tighter bound of their own,
 /// `urscript::pen_up`.)
 pub const DEVIATION_LIMIT_MM: f64 = SAMPLE_TOLERANCE_MM;
+
+/// How far (mm) a point of a pen-down move (a `movel` or its blend) may lie from the verified
+/// trajectory: the pen draws there, and its waypoints (`urscript::pen_down`) keep half of it.
+pub const PEN_DOWN_LIMIT_MM: f64 = 1.0;
+
+/// How far (mm) a point of a piece of `kind` may lie from the verified trajectory.
+fn limit_mm(kind: PieceKind) -> f64 {
+    match kind {
+        PieceKind::MovelChord | PieceKind::MovelBlend => PEN_DOWN_LIMIT_MM,
+        PieceKind::MovejChord | PieceKind::MovejBlend => DEVIATION_LIMIT_MM,
+    }
+}
 
 /// How close (rad, every joint) a move's target must be to a planned state to be that state.
 pub const ANCHOR_RAD: f64 = 1e-4;
@@ -350,9 +364,15 @@ impl<'a> Verified<'a> {
     }
 
     /// The deviation (m) of `q` from the trajectory between planned states `lo..=hi`, the
-    /// search started near `hint` (everywhere in the range without one), and the planned
-    /// state it is nearest.
-    fn deviation(&mut self, q: &Joints, lo: usize, hi: usize, hint: Option<usize>) -> (f64, usize) {
+    /// search started near `hint` (everywhere in the range without one), the planned state
+    /// it is nearest and its deviation (m) from that state.
+    fn deviation(
+        &mut self,
+        q: &Joints,
+        lo: usize,
+        hi: usize,
+        hint: Option<usize>,
+    ) -> (f64, usize, f64) {
         let p = self.points.at(self.placement, q);
         // a hill-climb from the hint: a window past it, moved on while its far end is the
         // nearest (everywhere in the range without a hint)
@@ -397,7 +417,7 @@ impl<'a> Verified<'a> {
                 }
             }
         }
-        (d, j)
+        (d, j, best)
     }
 
     /// How far (m) the body's pieces at `q` come out of the zone of the window holding planned
@@ -524,10 +544,11 @@ pub fn check_arm(placement: &Placement, arm: &ArmTimeline, programs: &[ProgramPa
             let mut hint = None;
             let mut worst: f64 = 0.0;
             for q in &piece.q {
-                let (d, j) = v.deviation(q, lo, hi, hint);
+                let (d, j, dj) = v.deviation(q, lo, hi, hint);
                 hint = Some(j);
                 worst = worst.max(d);
-                let Some(e) = v.zone_excess(q, j) else {
+                // no window with a zone holds the nearest planned state: nothing to measure
+                let Some(ej) = v.planned_excess(j) else {
                     continue;
                 };
                 // the planned states about it: the nearest and its neighbours
@@ -536,6 +557,21 @@ pub fn check_arm(placement: &Placement, arm: &ArmTimeline, programs: &[ProgramPa
                     .fold(f64::NEG_INFINITY, f64::max);
                 let planned = planned.max(0.0);
                 planned_excess = planned_excess.max(planned);
+                let refuse_above = zone_limit_m.max(planned + limit_m);
+                // every point of the body's shapes lies within dj of its place at planned
+                // state j (`body_points`), so the pieces' boxes do, and the point's excess
+                // over the zones of j's windows is at most j's own plus dj: measured only
+                // where that could raise a figure or be refused
+                let upper = ej + dj;
+                if upper <= zone_excess
+                    && upper - planned <= zone_beyond
+                    && (upper <= refuse_above || zone_refusal.is_some())
+                {
+                    continue;
+                }
+                let Some(e) = v.zone_excess(q, j) else {
+                    continue;
+                };
                 let beyond = e - planned;
                 if e > zone_excess {
                     zone_excess = e;
@@ -544,7 +580,7 @@ pub fn check_arm(placement: &Placement, arm: &ArmTimeline, programs: &[ProgramPa
                     zone_beyond = beyond;
                     zone_worst = Some(place(path.moves[piece.index].line));
                 }
-                if e > zone_limit_m.max(planned + limit_m) && zone_refusal.is_none() {
+                if e > refuse_above && zone_refusal.is_none() {
                     zone_refusal = Some(Refusal {
                         place: place(path.moves[piece.index].line),
                         what: format!(
@@ -553,7 +589,7 @@ pub fn check_arm(placement: &Placement, arm: &ArmTimeline, programs: &[ProgramPa
                             planned * 1e3
                         ),
                         distance_mm: e * 1e3,
-                        limit_mm: (zone_limit_m.max(planned + limit_m)) * 1e3,
+                        limit_mm: refuse_above * 1e3,
                     });
                 }
             }
@@ -565,7 +601,7 @@ pub fn check_arm(placement: &Placement, arm: &ArmTimeline, programs: &[ProgramPa
                 PieceKind::MovelBlend => 3,
             };
             values[slot].push((worst * 1e3, place(line)));
-            if worst > limit_m
+            if worst * 1e3 > limit_mm(piece.kind)
                 && worst_stray
                     .as_ref()
                     .is_none_or(|w| worst * 1e3 > w.distance_mm)
@@ -577,7 +613,7 @@ pub fn check_arm(placement: &Placement, arm: &ArmTimeline, programs: &[ProgramPa
                         piece.kind.name()
                     ),
                     distance_mm: worst * 1e3,
-                    limit_mm: DEVIATION_LIMIT_MM,
+                    limit_mm: limit_mm(piece.kind),
                 });
             }
         }

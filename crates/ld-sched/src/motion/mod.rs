@@ -24,7 +24,8 @@ mod tests;
 pub use blend::{BLEND_SHARE, blend_radius};
 pub use body_points::{BodyPoints, deviation_m};
 pub use check::{
-    ANCHOR_RAD, ArmMotion, DEVIATION_LIMIT_MM, Figures, Place, ProgramPath, Refusal, check_arm,
+    ANCHOR_RAD, ArmMotion, DEVIATION_LIMIT_MM, Figures, PEN_DOWN_LIMIT_MM, Place, ProgramPath,
+    Refusal, check_arm,
 };
 pub use parse::{JointTarget, ScriptProgram, Statement, StatementKind, parse_script};
 pub use path::{

@@ -470,3 +470,114 @@ fn write_corner_cut() {
     std::fs::write(&out, serde_json::to_string(&json).unwrap_or_default())
         .unwrap_or_else(|e| panic!("{out}: {e}"));
 }
+
+/// A drawing stroke of the right arm with spikes: samples 8 mm apart along a line, each
+/// followed by one 1.97 mm off it (0.3 mm along) from a drawing state of the fixture run, as a one-segment timeline (the left arm
+/// parked).
+fn spiked_stroke() -> crate::timeline::Timeline {
+    use crate::timeline::{Activity, ArmTimeline, Segment, Timeline};
+    use ld_kin::{JointPath, Motion, PathSample, Phase, TimedPath};
+    let pl = placement();
+    let side = Side::Right;
+    let q0 = scheduled()
+        .schedule
+        .timeline
+        .arm(side)
+        .segments
+        .iter()
+        .filter_map(|s| s.path.as_ref())
+        .flat_map(|p| p.path.samples.iter())
+        .find(|s| s.phase == Phase::Draw)
+        .map(|s| s.q)
+        .unwrap_or_else(|| panic!("the fixture draws"));
+    let kin = ControllerKin::with_pen(pl, side);
+    let arm = pl.arm(side);
+    let p0 = kin.tcp_pose(&q0);
+    let mut near = q0;
+    let samples: Vec<PathSample> = (0..=8)
+        .map(|k| {
+            let (x, y) = if k % 2 == 1 {
+                (f64::from(k / 2) * 8.0 + 0.3, 1.95)
+            } else {
+                (f64::from(k / 2) * 8.0, 0.0)
+            };
+            let p = nalgebra::Translation3::new(x * 1e-3, y * 1e-3, 0.0) * p0;
+            near = kin
+                .ik_near(&p, &near)
+                .unwrap_or_else(|| panic!("no IK at sample {k}"));
+            let tip = arm.model.tool0_pose_chain(&near) * arm.tool0_from_tip;
+            PathSample {
+                q: near,
+                // the root frame: distances along the path as in the world
+                tip_world_m: tip.translation.vector.into(),
+                phase: Phase::Draw,
+            }
+        })
+        .collect();
+    let n = samples.len();
+    let timed = TimedPath {
+        path: JointPath {
+            side,
+            motion: Motion::Stroke(0),
+            branch: ld_kin::Branch::ALL[0],
+            samples,
+        },
+        times_s: (0..n).map(|k| k as f64 * 0.05).collect(),
+        path_speed: vec![0.01; n],
+    };
+    let seg = Segment {
+        t0_s: 0.0,
+        duration_s: timed.duration_s(),
+        activity: Activity::Stroke { stroke: 0 },
+        path: Some(timed),
+        q_start: q0,
+        shared: false,
+        clearance_mm: 38.0,
+        zones: Vec::new(),
+    };
+    let mut right = ArmTimeline::new(side, q0);
+    right.segments.push(seg);
+    let left = ArmTimeline::new(Side::Left, pl.arm(Side::Left).home);
+    Timeline {
+        arms: PerArm::new(left, right),
+    }
+}
+
+#[test]
+fn pen_down_waypoints_keep_the_spikes_that_the_2_mm_rule_cuts() {
+    let pl = placement();
+    let tl = spiked_stroke();
+    let arm = tl.arm(Side::Right);
+    let sync = SyncTarget::default();
+    let check = |text: &str| {
+        let p = script_path(pl, Side::Right, "right.script", text, Some(arm.q0))
+            .unwrap_or_else(|e| panic!("{e}"));
+        check_arm(pl, arm, &[p])
+    };
+    // a waypoint at the first sample 2 mm or more from the last lands on every other one:
+    // the chords skip the spikes and pass 1.5 mm from the path, past the pen-down limit
+    let old = check(&crate::urscript::fixed_step_programs(pl, &tl, &sync, ID)[Side::Right]);
+    show("2 mm rule", &old);
+    assert!(old.movel.max_mm > PEN_DOWN_LIMIT_MM, "{:?}", old.movel);
+    let refused = old
+        .refused
+        .as_ref()
+        .map(|r| r.error(Side::Right).to_string())
+        .unwrap_or_default();
+    assert!(
+        refused.starts_with("right arm, right.script line ")
+            && refused.contains("movel")
+            && refused.contains("at most 1.00 mm"),
+        "{refused}"
+    );
+    // the pen-down waypoints keep every spike
+    let new = check(&crate::urscript::programs(pl, &tl, &sync, ID)[Side::Right]);
+    show("pen-down waypoints", &new);
+    assert!(new.refused.is_none(), "{:?}", new.refused);
+    assert!(new.movel.max_mm <= 0.5 + 0.05, "{:?}", new.movel);
+    assert!(
+        new.movel_blends.max_mm <= PEN_DOWN_LIMIT_MM,
+        "{:?}",
+        new.movel_blends
+    );
+}

@@ -17,6 +17,7 @@ use crate::moves::GRIP_S;
 use crate::program::{ProgramParams, payload_cog_m};
 use crate::timeline::{Activity, ArmTimeline, RackStep, Segment, Timeline};
 
+use super::pen_down::pen_down_waypoints;
 use super::pen_up::{JOINT_BLEND_M, fit_blends, pen_up_waypoints, piece_corners};
 use super::straight::{Stmt, merge_straight, stop_at_syncs};
 
@@ -77,7 +78,7 @@ pub(super) struct Program<'a> {
     /// Straight runs of descent, approach and lift pieces become one `movel` (always, but
     /// for the tests' before/after figures).
     straight: bool,
-    /// The fixed-step rule (a pen-up waypoint every 0.05 rad
+    /// The fixed-step rule (a pen-down waypoint every 2 mm, a pen-up one every 0.05 rad
     /// or 20 mm, fixed blends, rotation vectors as they come): for the tests' break-check.
     #[cfg(test)]
     fixed_step: bool,
@@ -312,11 +313,12 @@ impl<'a> Program<'a> {
         }
     }
 
-    /// The statements of a timed motion, before merging: a `movel` waypoint every 2 mm of
-    /// the pen-down path; the pen-up path's waypoints by [`pen_up_waypoints`] (a Cartesian
-    /// bound on every link, the corners where its pieces meet kept, no blend there); one at
-    /// every phase change and at the end, and the sync points `inner` (their windows' start
-    /// times) after the waypoint at or past their time.
+    /// The statements of a timed motion, before merging: the pen-down path's `movel`
+    /// waypoints by [`pen_down_waypoints`] and the pen-up path's `movej` waypoints by
+    /// [`pen_up_waypoints`] (each a bound on the whole body; the corners where the pen-up
+    /// pieces meet kept, no blend there); one at every phase change and at the end, and the
+    /// sync points `inner` (their windows' start times) after the waypoint at or past their
+    /// time.
     fn waypoints(&mut self, tp: &TimedPath, inner: Vec<(f64, SyncPoint)>) -> Vec<Stmt> {
         let samples = &tp.path.samples;
         let n = samples.len();
@@ -327,17 +329,13 @@ impl<'a> Program<'a> {
             .iter()
             .filter_map(|(t, _)| (1..n).find(|&k| *t <= time(k) + 1e-12))
             .collect();
-        // the pen-up runs' waypoints and corners
+        // the waypoints of each run of one phase, the pen-up runs' corners
         let (mut keep, mut corner) = (vec![false; n], vec![false; n]);
         let mut k = 1;
         while k < n {
-            if samples[k].phase != Phase::Travel {
-                k += 1;
-                continue;
-            }
-            let a = k;
+            let (a, phase) = (k, samples[k].phase);
             let mut b = k;
-            while b + 1 < n && samples[b + 1].phase == Phase::Travel {
+            while b + 1 < n && samples[b + 1].phase == phase {
                 b += 1;
             }
             // the run's path: from the sample before its first to its last
@@ -348,12 +346,16 @@ impl<'a> Program<'a> {
                 .map(|&s| s + 1 - a)
                 .collect();
             if !self.fixed_step() {
-                let kept = pen_up_waypoints(&self.kin, &self.body_points, &q, &forced);
+                let kept = if phase == Phase::Travel {
+                    for c in piece_corners(&q) {
+                        corner[a - 1 + c] = true;
+                    }
+                    pen_up_waypoints(&self.kin, &self.body_points, &q, &forced)
+                } else {
+                    pen_down_waypoints(&self.kin, &self.body_points, &q, &forced)
+                };
                 for (i, x) in kept.iter().enumerate().skip(1) {
                     keep[a - 1 + i] = *x;
-                }
-                for c in piece_corners(&q) {
-                    corner[a - 1 + c] = true;
                 }
             }
             k = b + 1;
@@ -373,18 +375,18 @@ impl<'a> Program<'a> {
             let phase_change = samples.get(k + 1).is_some_and(|nx| nx.phase != smp.phase);
             let t_k = time(k);
             let sync_here = inner.peek().is_some_and(|(t, _)| *t <= t_k + 1e-12);
-            let pen_up_due = if self.fixed_step() {
-                dq >= 0.05 || moved_mm >= 20.0
+            let fixed_step_due = if cartesian {
+                moved_mm >= 2.0
             } else {
-                keep[k]
+                dq >= 0.05 || moved_mm >= 20.0
             };
             let due = end
                 || phase_change
                 || sync_here
-                || if cartesian {
-                    moved_mm >= 2.0
+                || if self.fixed_step() {
+                    fixed_step_due
                 } else {
-                    pen_up_due
+                    keep[k]
                 };
             if !due {
                 continue;
@@ -564,8 +566,9 @@ pub(super) fn program_bodies(
     bodies_by(placement, timeline, &|prog| prog.straight = straight)
 }
 
-/// Both arms' program bodies by the fixed-step rule (a pen-up waypoint every
-/// 0.05 rad or 20 mm, fixed blends, rotation vectors as they come): for the break-check.
+/// Both arms' program bodies by the fixed-step rule (a pen-down waypoint every 2 mm, a pen-up
+/// one every 0.05 rad or 20 mm, fixed blends, rotation vectors as they come): for the
+/// break-check.
 #[cfg(test)]
 pub(super) fn fixed_step_bodies(placement: &Placement, timeline: &Timeline) -> PerArm<Body> {
     bodies_by(placement, timeline, &|prog| prog.fixed_step = true)

@@ -4,9 +4,9 @@
 //! Poses are in the UR controller's base frame (DH frame 0 of the URDF) with the pen tip as
 //! the TCP (`set_tcp`). Pen-down parts of a stroke (descend, approach, draw, lift) become
 //! `movel` through the path's waypoints at the phase's pen-tip speed (draw, approach or travel
-//! speed, m/s) with a small blend: a stroke's drawing through a waypoint every 2 mm of the
-//! path (no tolerance), each straight descent, approach and lift as one `movel` (its pieces
-//! collinear within 0.01 mm); pen-up moves become `movej` through joint waypoints at the
+//! speed, m/s) with a small blend: each phase's path through the waypoints of `pen_down`
+//! (Douglas–Peucker with a bound on the whole body), each straight descent, approach and lift
+//! as one `movel` (its pieces collinear within 0.01 mm); pen-up moves become `movej` through joint waypoints at the
 //! highest joint speed the timed path uses (rad/s) and the cell's joint acceleration, the last
 //! one of a move to above a rack slot or a stroke's start (and the first move of every part
 //! after the first) as `movej(get_inverse_kin(pose, qnear=joints))`: the controller reads
@@ -44,7 +44,8 @@
 //! channel while the thread runs, the thread never the sync channel.
 //!
 //! The modules: `ids` (the coordinator's address, the run id, the plan hash), `body` (the
-//! statement builder: each arm's program body from its timeline), `straight` (straight runs
+//! statement builder: each arm's program body from its timeline), `pen_down` and `pen_up`
+//! (the waypoints and blends), `straight` (straight runs
 //! merged into one move), `text` (the program around a body, [`programs`]) and `parts` (the
 //! parts and their manifest, [`program_parts`]).
 
@@ -54,6 +55,7 @@ mod check;
 mod body;
 mod ids;
 mod parts;
+mod pen_down;
 mod pen_up;
 mod straight;
 #[cfg(test)]
