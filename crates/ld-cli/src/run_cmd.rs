@@ -85,6 +85,11 @@ pub struct RunArgs {
     /// other stays parked at its rack).
     #[arg(long, default_value_t = Arms::Both)]
     pub arms: Arms,
+    /// How far (mm) the executor's pen-down waypoints may leave the planned pen-tip path
+    /// (Douglas–Peucker; default: ld-sched's `ProgramParams`, 0.1). What the controller would
+    /// then run is checked like everything else: a run whose program strays is refused.
+    #[arg(long, value_name = "MM")]
+    pub executor_tolerance_mm: Option<f64>,
     /// Physics dry-run of the scheduled run (rapier): tracking errors, unplanned contacts and
     /// the simulated drawing (sim_drawing.png), under "sim" in run_summary.json.
     #[arg(long)]
@@ -120,6 +125,16 @@ pub fn run_run(args: &RunArgs, interactive: bool) -> anyhow::Result<()> {
         other => bad(other),
     })?;
     let sim_params = sim_params(args)?;
+    let mut program_params = ProgramParams::default();
+    if let Some(mm) = args.executor_tolerance_mm {
+        program_params.tolerance_mm = mm;
+    }
+    program_params.validate().map_err(|e| match e {
+        SchedError::Param { reason, .. } => {
+            BadInput(format!("--executor-tolerance-mm: {reason}")).into()
+        }
+        other => bad(other),
+    })?;
     let t0 = Instant::now();
     let (cell, placement) = load_cell(args.cell.as_ref())?;
     let mut params = RunParams::for_placement(&placement);
@@ -178,12 +193,7 @@ pub fn run_run(args: &RunArgs, interactive: bool) -> anyhow::Result<()> {
     .map_err(bad)?;
     // the executor's programs, with the run id and plan hash the scripts carry and the cell
     let programs = PerArm::from_fn(|side| {
-        arm_program(
-            &placement,
-            &run.schedule.timeline,
-            side,
-            &ProgramParams::default(),
-        )
+        arm_program(&placement, &run.schedule.timeline, side, &program_params)
     });
     // what a controller would run of them, checked against the verified run: a program that
     // strays is refused, and nothing is written

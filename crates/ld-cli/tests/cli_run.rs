@@ -5,7 +5,8 @@
 //! their manifest programs.json) and a JSON summary; it also runs an existing plan.mcap. Bad
 //! input (cells out of reach, a rack in the other arm's half, a colour without a rack slot, a
 //! plan of the wrong version, a corrupt plan) exits 2 with one line on stderr and leaves no
-//! run.mcap.
+//! run.mcap; so does a run whose exported motion strays from the verified run (the one line
+//! names the arm, the program, its step and the distance) — and nothing is written.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -447,4 +448,68 @@ fn bad_input_exits_2_with_one_line_and_no_run() {
     std::fs::write(&corrupt, &bytes[..bytes.len() / 2]).unwrap();
     expect_bad(&["run", s(&corrupt), "-o", s(&out)], &out, "plan");
     assert!(!out.exists(), "a failed run left its output folder");
+}
+
+#[test]
+fn a_run_whose_exported_motion_strays_is_refused_and_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let plan_mcap = plan_of(dir.path(), "20", &[]);
+    let out = dir.path().join("out");
+    // the executor's pen-down waypoints 20 mm off the planned path: the controller's movel
+    // would leave the verified trajectory, and the motion check says where
+    let o = ld_cli(&[
+        "run",
+        s(&plan_mcap),
+        "--executor-tolerance-mm",
+        "20",
+        "--no-single-arm",
+        "-o",
+        s(&out),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    let line = err.trim();
+    assert_eq!(line.lines().count(), 1, "{err}");
+    // "<arm> arm, executor/<arm>.json step <n>: the controller's movel strays from the
+    // verified trajectory: <d> mm, at most 1.00 mm"
+    let (arm, rest) = line
+        .split_once(" arm, ")
+        .unwrap_or_else(|| panic!("{line}"));
+    assert!(arm.ends_with("left") || arm.ends_with("right"), "{line}");
+    let arm = if arm.ends_with("left") {
+        "left"
+    } else {
+        "right"
+    };
+    let step = rest
+        .strip_prefix(&format!("executor/{arm}.json step "))
+        .and_then(|r| r.split(':').next())
+        .and_then(|n| n.parse::<usize>().ok());
+    assert!(step.is_some_and(|n| n >= 1), "{line}");
+    assert!(
+        line.contains("strays from the verified trajectory"),
+        "{line}"
+    );
+    let distance: f64 = line
+        .rsplit(": ")
+        .next()
+        .and_then(|r| r.split(" mm").next())
+        .and_then(|d| d.parse().ok())
+        .unwrap_or_else(|| panic!("{line}"));
+    assert!(distance > 1.0, "{line}");
+    assert!(line.ends_with("at most 1.00 mm"), "{line}");
+    assert!(!out.exists(), "a refused run left its output folder");
+    // a tolerance that is no distance is bad input of its own
+    expect_bad(
+        &[
+            "run",
+            s(&plan_mcap),
+            "--executor-tolerance-mm",
+            "0",
+            "-o",
+            s(&out),
+        ],
+        &out,
+        "--executor-tolerance-mm: must be",
+    );
 }

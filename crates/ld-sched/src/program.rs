@@ -68,6 +68,13 @@ impl Default for ProgramParams {
 }
 
 impl ProgramParams {
+    /// Checks the parameters a caller may set: both tolerances positive.
+    pub fn validate(&self) -> crate::error::Result<()> {
+        ld_kin::check::positive("tolerance_mm", self.tolerance_mm)?;
+        ld_kin::check::positive("joint_tolerance_rad", self.joint_tolerance_rad)?;
+        Ok(())
+    }
+
     /// The payload the controller must be told (kg): the tool, and the pen when the gripper
     /// holds one. The one rule for both the executor's programs and the URScript export.
     pub fn payload_kg(&self, holding_pen: bool) -> f64 {

@@ -351,9 +351,33 @@ fn corner_cut() -> crate::timeline::Timeline {
     }
 }
 
+/// The check of the right arm's program of a one-segment timeline, written by the
+/// fixed-step rule and by the waypoints that ship (both shown).
+fn right_arm_old_and_new(tl: &crate::timeline::Timeline) -> (ArmMotion, ArmMotion) {
+    let pl = placement();
+    let arm = tl.arm(Side::Right);
+    let sync = SyncTarget::default();
+    let check = |what: &str, text: &str| {
+        let p = script_path(pl, Side::Right, "right.script", text, Some(arm.q0))
+            .unwrap_or_else(|e| panic!("{e}"));
+        let m = check_arm(pl, arm, &[p]);
+        show(what, &m);
+        m
+    };
+    (
+        check(
+            "fixed-step rule",
+            &crate::urscript::fixed_step_programs(pl, tl, &sync, ID)[Side::Right],
+        ),
+        check(
+            "the waypoints",
+            &crate::urscript::programs(pl, tl, &sync, ID)[Side::Right],
+        ),
+    )
+}
+
 #[test]
 fn the_fixed_step_corner_cut_is_refused_and_the_pen_up_waypoints_keep_it() {
-    let pl = placement();
     let tl = corner_cut();
     let arm = tl.arm(Side::Right);
     let q: Vec<[f64; 6]> = arm.segments[0]
@@ -365,16 +389,9 @@ fn the_fixed_step_corner_cut_is_refused_and_the_pen_up_waypoints_keep_it() {
         !crate::urscript::pen_up_corners(&q).is_empty(),
         "the segment has a line/joint corner"
     );
-    let sync = SyncTarget::default();
-    let check = |text: &str| {
-        let p = script_path(pl, Side::Right, "right.script", text, Some(arm.q0))
-            .unwrap_or_else(|e| panic!("{e}"));
-        check_arm(pl, arm, &[p])
-    };
     // the fixed-step rule: the chord across the corner strays by 4.9 mm (6.95 mm in the
     // whole run, where a sync point inside the segment moves the waypoints after it)
-    let old = check(&crate::urscript::fixed_step_programs(pl, &tl, &sync, ID)[Side::Right]);
-    show("fixed-step rule", &old);
+    let (old, new) = right_arm_old_and_new(&tl);
     assert!(old.movej_chords.max_mm > 4.0, "{}", old.movej_chords.max_mm);
     let refused = old
         .refused
@@ -388,8 +405,6 @@ fn the_fixed_step_corner_cut_is_refused_and_the_pen_up_waypoints_keep_it() {
         "{refused:?}"
     );
     // the pen-up waypoints keep the corner and every link within 0.5 mm
-    let new = check(&crate::urscript::programs(pl, &tl, &sync, ID)[Side::Right]);
-    show("pen-up waypoints", &new);
     assert!(new.refused.is_none(), "{:?}", new.refused);
     assert!(
         new.movej_chords.max_mm <= 0.5 + 0.05,
@@ -545,19 +560,9 @@ fn spiked_stroke() -> crate::timeline::Timeline {
 
 #[test]
 fn pen_down_waypoints_keep_the_spikes_that_the_2_mm_rule_cuts() {
-    let pl = placement();
-    let tl = spiked_stroke();
-    let arm = tl.arm(Side::Right);
-    let sync = SyncTarget::default();
-    let check = |text: &str| {
-        let p = script_path(pl, Side::Right, "right.script", text, Some(arm.q0))
-            .unwrap_or_else(|e| panic!("{e}"));
-        check_arm(pl, arm, &[p])
-    };
     // a waypoint at the first sample 2 mm or more from the last lands on every other one:
     // the chords skip the spikes and pass 1.5 mm from the path, past the pen-down limit
-    let old = check(&crate::urscript::fixed_step_programs(pl, &tl, &sync, ID)[Side::Right]);
-    show("2 mm rule", &old);
+    let (old, new) = right_arm_old_and_new(&spiked_stroke());
     assert!(old.movel.max_mm > PEN_DOWN_LIMIT_MM, "{:?}", old.movel);
     let refused = old
         .refused
@@ -571,8 +576,6 @@ fn pen_down_waypoints_keep_the_spikes_that_the_2_mm_rule_cuts() {
         "{refused}"
     );
     // the pen-down waypoints keep every spike
-    let new = check(&crate::urscript::programs(pl, &tl, &sync, ID)[Side::Right]);
-    show("pen-down waypoints", &new);
     assert!(new.refused.is_none(), "{:?}", new.refused);
     assert!(new.movel.max_mm <= 0.5 + 0.05, "{:?}", new.movel);
     assert!(

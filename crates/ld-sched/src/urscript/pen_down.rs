@@ -18,6 +18,8 @@ use crate::motion::BodyPoints;
 use crate::motion::ControllerKin;
 use crate::motion::deviation_m;
 
+use super::pen_up::kept_ends;
+
 /// How far (mm) a measured body point may lie from the `movel` that replaces the pen-down
 /// samples it skips (the check allows [`crate::motion::PEN_DOWN_LIMIT_MM`]: the blends of
 /// [`crate::motion::blend_radius`] come on top).
@@ -34,13 +36,8 @@ fn on_line(
     near: &Joints,
 ) -> Option<Joints> {
     let (a, b) = (pa.translation.vector, pb.translation.vector);
+    let s = along(&a, &b, p);
     let d = b - a;
-    let len2 = d.norm_squared();
-    let s = if len2 > 0.0 {
-        ((p - a).dot(&d) / len2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
     let r = pa
         .rotation
         .try_slerp(&pb.rotation, s, 1e-12)
@@ -48,17 +45,22 @@ fn on_line(
     kin.ik_near(&Pose::from_parts(Translation3::from(a + d * s), r), near)
 }
 
-/// How far (m) `p` lies from the straight line `a` → `b` (at its projection, clamped to the
-/// line's ends).
-fn off_line_m(a: &Vector3<f64>, b: &Vector3<f64>, p: &Vector3<f64>) -> f64 {
+/// Where (0 at `a`, 1 at `b`) on the straight line `a` → `b` the projection of `p` lies,
+/// clamped to the line's ends.
+fn along(a: &Vector3<f64>, b: &Vector3<f64>, p: &Vector3<f64>) -> f64 {
     let d = b - a;
     let len2 = d.norm_squared();
-    let s = if len2 > 0.0 {
+    if len2 > 0.0 {
         ((p - a).dot(&d) / len2).clamp(0.0, 1.0)
     } else {
         0.0
-    };
-    (p - (a + d * s)).norm()
+    }
+}
+
+/// How far (m) `p` lies from the straight line `a` → `b` (at its projection, clamped to the
+/// line's ends).
+fn off_line_m(a: &Vector3<f64>, b: &Vector3<f64>, p: &Vector3<f64>) -> f64 {
+    (p - (a + (b - a) * along(a, b, p))).norm()
 }
 
 /// Which samples of a pen-down run `q` (one phase; its first and last always) become `movel`
@@ -72,28 +74,11 @@ pub fn pen_down_waypoints(
     q: &[Joints],
     forced: &[usize],
 ) -> Vec<bool> {
-    let n = q.len();
-    let mut keep = vec![false; n];
-    if n == 0 {
-        return keep;
-    }
-    keep[0] = true;
-    keep[n - 1] = true;
-    for &k in forced {
-        if let Some(x) = keep.get_mut(k) {
-            *x = true;
-        }
-    }
+    let (mut keep, mut stack) = kept_ends(q.len(), forced.iter().copied());
     let placement = kin.placement();
     let poses: Vec<Pose> = q.iter().map(|x| kin.tcp_pose(x)).collect();
     let bound_m = PEN_DOWN_BOUND_MM * 1e-3;
     let (mut own, mut there) = (Vec::new(), Vec::new());
-    let mut stack: Vec<(usize, usize)> = Vec::new();
-    let mut a = 0;
-    for (b, _) in keep.iter().enumerate().skip(1).filter(|x| *x.1) {
-        stack.push((a, b));
-        a = b;
-    }
     while let Some((a, b)) = stack.pop() {
         if b <= a + 1 {
             continue;

@@ -78,6 +78,32 @@ pub fn piece_corners(q: &[Joints]) -> Vec<usize> {
     out
 }
 
+/// The samples of a run of `n` kept before Douglas–Peucker starts (its first and last, and
+/// `forced`), and the spans between them for it to split.
+pub(super) fn kept_ends(
+    n: usize,
+    forced: impl IntoIterator<Item = usize>,
+) -> (Vec<bool>, Vec<(usize, usize)>) {
+    let mut keep = vec![false; n];
+    if n == 0 {
+        return (keep, Vec::new());
+    }
+    keep[0] = true;
+    keep[n - 1] = true;
+    for k in forced {
+        if let Some(x) = keep.get_mut(k) {
+            *x = true;
+        }
+    }
+    let mut spans = Vec::new();
+    let mut a = 0;
+    for (b, _) in keep.iter().enumerate().skip(1).filter(|x| *x.1) {
+        spans.push((a, b));
+        a = b;
+    }
+    (keep, spans)
+}
+
 /// Which samples of a pen-up run `q` (its first and last always) become `movej` waypoints:
 /// Douglas–Peucker in joint space, a chord split while the body points of some skipped sample
 /// lie more than [`PEN_UP_BOUND_MM`] from their place at its projection on the chord (at the
@@ -92,27 +118,12 @@ pub fn pen_up_waypoints(
     forced: &[usize],
 ) -> Vec<bool> {
     let n = q.len();
-    let mut keep = vec![false; n];
-    if n == 0 {
-        return keep;
-    }
-    keep[0] = true;
-    keep[n - 1] = true;
-    for &k in forced.iter().chain(&piece_corners(q)) {
-        if let Some(x) = keep.get_mut(k) {
-            *x = true;
-        }
-    }
+    let corners = piece_corners(q);
+    let (mut keep, mut stack) = kept_ends(n, forced.iter().chain(&corners).copied());
     let placement = kin.placement();
     // the samples' own body points, placed when first needed
     let mut own: Vec<Option<Vec<nalgebra::Vector3<f64>>>> = vec![None; n];
     let bound_m = PEN_UP_BOUND_MM * 1e-3;
-    let mut stack: Vec<(usize, usize)> = Vec::new();
-    let mut a = 0;
-    for (b, _) in keep.iter().enumerate().skip(1).filter(|x| *x.1) {
-        stack.push((a, b));
-        a = b;
-    }
     let mut at = Vec::new();
     let mut exact = |k: usize, c: &Joints, at: &mut Vec<nalgebra::Vector3<f64>>| -> f64 {
         points.at_into(placement, c, at);
