@@ -62,3 +62,19 @@ def person_model() -> Path:
         return registry.fetch_person_model(quiet=True)
     except PerceptionError as exc:
         skip_or_fail(f"person model not present and not downloadable: {exc}")
+
+
+@pytest.fixture(scope="session")
+def face_model() -> Path:
+    """MediaPipe's BlazeFace short-range .tflite: found in the models dirs, else extracted
+    from the mediapipe wheel with ``pip download`` (PyPI access) into the default cache."""
+    from ldcore.perception import registry
+    from ldcore.perception.errors import PerceptionError
+
+    found = registry.locate_face_model()
+    if found is not None:
+        return found
+    try:
+        return registry.fetch_face_model(quiet=True)
+    except PerceptionError as exc:
+        skip_or_fail(f"face model not present and not downloadable: {exc}")

@@ -10,8 +10,14 @@
                                 [--depth-sigma PX] [--max-side PX] [--json] [--quiet]
     python -m ldcore.perception models list [--models-dir DIR] [--json]
     python -m ldcore.perception models fetch NAME [NAME ...] [--models-dir DIR]
+    python -m ldcore.perception face detect INPUT [INPUT ...] [--models-dir DIR]
     python -m ldcore.perception chart markers [--json]
     python -m ldcore.perception chart measure PHOTO --layout LAYOUT.json [--json]
+
+``face detect`` runs the face detector (:mod:`ldcore.perception.face`) on every image of its
+inputs (an N x H x W x 3 uint8 ``.npy`` stack, image files, or folders of them) in one process
+and prints one JSON line per image, ``{"image": I, "faces": [[x0, y0, x1, y1, score], ...]}``
+(best first, image pixels), then ``{"ok": true, "images": N}``.
 
 ``chart`` is the calibration chart's vision (:mod:`ldcore.perception.chart`): the ArUco
 markers' bits ``ld-cli pens chart`` draws, and the pens' colours measured from a photo of
@@ -199,6 +205,49 @@ def _chart_main(argv: Sequence[str], json_mode: bool) -> int:
     return 0
 
 
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp", ".webp")
+
+
+def _face_images(inputs: Sequence[str]) -> Any:
+    """The images of ``face detect``'s inputs, in order (stacks unrolled, folders sorted)."""
+    from pathlib import Path
+
+    from .face import read_stack
+    from .loading import load_image
+
+    for name in inputs:
+        path = Path(name)
+        if path.is_dir():
+            files = sorted(p for p in path.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
+            for f in files:
+                yield load_image(f, max_side=0).rgb
+        elif path.suffix.lower() == ".npy":
+            yield from read_stack(path)
+        else:
+            yield load_image(path, max_side=0).rgb
+
+
+def _face_main(argv: Sequence[str], json_mode: bool) -> int:
+    """``face detect INPUT ...``: one JSON line per image."""
+    from .face import detect_faces, model_path
+
+    p = _Parser(prog="python -m ldcore.perception face", json_mode=json_mode)
+    sub = p.add_subparsers(dest="cmd", required=True)
+    de = sub.add_parser("detect", help="faces in images (one JSON line per image)")
+    de.add_argument("inputs", nargs="+", metavar="INPUT", help=".npy stack, image or folder")
+    de.add_argument("--models-dir")
+    de.add_argument("--json", action="store_true", help="(the output is always JSON lines)")
+    args = p.parse_args(argv)
+    model = model_path(args.models_dir)
+    count = 0
+    for i, rgb in enumerate(_face_images(args.inputs)):
+        faces = [[round(v, 2) for v in f[:4]] + [round(f[4], 4)] for f in detect_faces(rgb, model)]
+        print(json.dumps({"image": i, "faces": faces}))
+        count += 1
+    print(json.dumps({"ok": True, "images": count}), flush=True)
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args_list = list(sys.argv[1:] if argv is None else argv)
     json_mode = "--json" in args_list
@@ -210,6 +259,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 warnings.simplefilter("ignore")
             if args_list and args_list[0] == "models":
                 return _models_main(args_list[1:], json_mode)
+            if args_list and args_list[0] == "face":
+                return _face_main(args_list[1:], json_mode)
             if args_list and args_list[0] == "chart":
                 return _chart_main(args_list[1:], json_mode)
             return _photo_main(args_list, json_mode)

@@ -7,7 +7,8 @@ Weights are looked for, in order, in
 3. ``~/.cache/layered-depth/models`` (``$XDG_CACHE_HOME/layered-depth/models``),
 
 as ``<folder>/<model name>/`` (a ``save_pretrained`` folder for transformers models,
-``selfie_segmentation.tflite`` for ``person``, a ``.pkl`` for Detectron2); transformers models
+``selfie_segmentation.tflite`` for ``person``, ``face_detection_short_range.tflite`` for
+``face`` (the face detector of the evaluation), a ``.pkl`` for Detectron2); transformers models
 are also found in the Hugging Face cache (``HF_HUB_CACHE``, ``HF_HOME``, or
 ``~/.cache/huggingface/hub``). ``python -m ldcore.perception models fetch NAME`` downloads
 into the first folder.
@@ -29,6 +30,9 @@ from .errors import MODELS_EXTRA_HINT, BackendUnavailableError, BadInputError
 PERSON_WHEEL = "mediapipe==0.10.21"
 PERSON_MEMBER = "mediapipe/modules/selfie_segmentation/selfie_segmentation.tflite"
 PERSON_FILE = "selfie_segmentation.tflite"
+FACE_MEMBER = "mediapipe/modules/face_detection/face_detection_short_range.tflite"
+FACE_FILE = "face_detection_short_range.tflite"
+FACE_FETCH = "python -m ldcore.perception models fetch face"
 DETECTRON2_CONFIG = "COCO-PanopticSegmentation/panoptic_fpn_R_101_3x.yaml"
 
 HF_WEIGHT_FILES = ("model.safetensors", "pytorch_model.bin", "model.safetensors.index.json")
@@ -40,7 +44,7 @@ class ModelSpec:
 
     name: str  # registry name = folder name under a models dir
     backend: str  # the --seg / --depth backend that runs it
-    task: str  # "depth" | "panoptic" | "person"
+    task: str  # "depth" | "panoptic" | "person" | "face"
     source: str  # Hugging Face repo id, pip wheel, or Detectron2 model-zoo config
     licence: str
     commercial_use: bool
@@ -60,6 +64,17 @@ MODELS: tuple[ModelSpec, ...] = (
         0.25,
         True,
         "MediaPipe selfie segmentation (general model), 256x256 input, run by cv2.dnn",
+    ),
+    ModelSpec(
+        "face",
+        "face",
+        "face",
+        f"pip:{PERSON_WHEEL}#{FACE_MEMBER}",
+        "Apache-2.0 (MediaPipe)",
+        True,
+        0.23,
+        True,
+        "MediaPipe BlazeFace short range, 128x128 input, run by cv2.dnn (ld-cli eval's faces)",
     ),
     ModelSpec(
         "mask2former-swin-tiny-coco-panoptic",
@@ -228,12 +243,21 @@ class Located:
         return self.ref
 
 
-def _locate_person(dirs: list[Path]) -> Path | None:
+def _locate_wheel_file(dirs: list[Path], folder: str, file: str) -> Path | None:
     for d in dirs:
-        for cand in (d / "person" / PERSON_FILE, d / PERSON_FILE):
+        for cand in (d / folder / file, d / file):
             if cand.is_file():
                 return cand
     return None
+
+
+def _locate_person(dirs: list[Path]) -> Path | None:
+    return _locate_wheel_file(dirs, "person", PERSON_FILE)
+
+
+def locate_face_model(models_dir: str | os.PathLike[str] | None = None) -> Path | None:
+    """The face detector's .tflite in the models dirs (``<dir>/face/`` or ``<dir>/``)."""
+    return _locate_wheel_file(models_dirs(models_dir), "face", FACE_FILE)
 
 
 def _locate_detectron2(dirs: list[Path], spec: ModelSpec) -> Path | None:
@@ -276,6 +300,9 @@ def locate(
     if backend == "person":
         found = _locate_person(dirs)
         return Located(spec or BY_NAME["person"], ref, found, "models dir") if found else None
+    if backend == "face":
+        found = locate_face_model(models_dir)
+        return Located(spec or BY_NAME["face"], ref, found, "models dir") if found else None
     if backend == "detectron2":
         spec = spec or BY_NAME["detectron2-panoptic-fpn-r101"]
         found = _locate_detectron2(dirs, spec)
@@ -307,7 +334,7 @@ def missing_weights_message(backend: str, model: str | None, models_dir: str | N
     dirs = models_dirs(models_dir)
     if spec is not None:
         fetch = f"python -m ldcore.perception models fetch {spec.name}"
-        where = dirs[0] / (spec.name if backend != "person" else "person")
+        where = dirs[0] / spec.name
         return (
             f"no weights for --{_flag(backend)} {backend} ({spec.name}): run `{fetch}` "
             f"(needs internet) or put them in {where}"
@@ -326,31 +353,43 @@ def _flag(backend: str) -> str:
 def fetch_person_model(
     dest_dir: str | os.PathLike[str] | None = None, *, quiet: bool = False
 ) -> Path:
-    """Extract MediaPipe's selfie-segmentation .tflite from the mediapipe wheel.
-
-    Runs ``pip download --no-deps mediapipe==0.10.21`` into a temporary folder (mediapipe is
-    never installed), takes the one file out of the wheel and writes it, atomically, to
-    ``dest_dir/selfie_segmentation.tflite`` (default: ``<first models dir>/person``).
-    """
+    """Extract MediaPipe's selfie-segmentation .tflite from the mediapipe wheel into
+    ``dest_dir/selfie_segmentation.tflite`` (default: ``<first models dir>/person``)."""
     dest = Path(dest_dir) if dest_dir else models_dirs()[0] / "person"
+    return _fetch_from_wheel(PERSON_MEMBER, dest / PERSON_FILE, "person", quiet=quiet)
+
+
+def fetch_face_model(
+    dest_dir: str | os.PathLike[str] | None = None, *, quiet: bool = False
+) -> Path:
+    """Extract MediaPipe's BlazeFace short-range .tflite from the mediapipe wheel into
+    ``dest_dir/face_detection_short_range.tflite`` (default: ``<first models dir>/face``)."""
+    dest = Path(dest_dir) if dest_dir else models_dirs()[0] / "face"
+    return _fetch_from_wheel(FACE_MEMBER, dest / FACE_FILE, "face", quiet=quiet)
+
+
+def _fetch_from_wheel(member: str, out: Path, name: str, *, quiet: bool) -> Path:
+    """Runs ``pip download --no-deps mediapipe==0.10.21`` into a temporary folder (mediapipe
+    is never installed), takes the one file ``member`` out of the wheel and writes it,
+    atomically, to ``out``."""
+    dest = out.parent
     dest.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="ld-mediapipe-") as tmp:
         wheel = _download_wheel(Path(tmp), quiet=quiet)
         with zipfile.ZipFile(wheel) as zf:
             try:
-                data = zf.read(PERSON_MEMBER)
+                data = zf.read(member)
             except KeyError as exc:
                 raise BackendUnavailableError(
-                    f"{wheel.name} has no {PERSON_MEMBER}; cannot extract the person model"
+                    f"{wheel.name} has no {member}; cannot extract the {name} model"
                 ) from exc
-    out = dest / PERSON_FILE
-    fd, tmp_name = tempfile.mkstemp(prefix=".selfie.", suffix=".tmp", dir=dest)
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{name}.", suffix=".tmp", dir=dest)
     with os.fdopen(fd, "wb") as f:
         f.write(data)
     os.chmod(tmp_name, 0o644)
     os.replace(tmp_name, out)
     (dest / "SOURCE.txt").write_text(
-        f"{PERSON_MEMBER}\nextracted from the wheel {wheel.name} ({PERSON_WHEEL}, PyPI)\n"
+        f"{member}\nextracted from the wheel {wheel.name} ({PERSON_WHEEL}, PyPI)\n"
         "licence: Apache-2.0 (MediaPipe)\n"
     )
     return out
@@ -446,6 +485,8 @@ def fetch(name: str, models_dir: str | os.PathLike[str] | None = None) -> Path:
     root = models_dirs(models_dir)[0]
     if spec.backend == "person":
         return fetch_person_model(root / "person")
+    if spec.backend == "face":
+        return fetch_face_model(root / "face")
     if spec.backend == "detectron2":
         return fetch_detectron2_model(spec, root)
     return fetch_hf_model(spec, root)

@@ -1,0 +1,178 @@
+"""Faces: MediaPipe's BlazeFace short-range detector run by OpenCV's DNN module.
+
+The 230 KB ``face_detection_short_range.tflite`` comes out of the mediapipe 0.10.21 wheel
+(``python -m ldcore.perception models fetch face``); mediapipe itself is never installed.
+``ld-cli eval`` / ``compare`` and ``ldcore.eval`` use it to find when a partial painting
+shows the photo's face (the rule is ld-core's ``evaluation::face``).
+
+The pre- and post-processing are MediaPipe's graph options (google-ai-edge/mediapipe):
+
+* ``mediapipe/modules/face_detection/face_detection.pbtxt`` (ImageToTensorCalculator): the RGB
+  image letterboxed (aspect ratio kept, black bars) into 128x128, values mapped to [-1, 1];
+  ``mediapipe/calculators/tensor/image_to_tensor_converter_opencv.cc`` pads with 0 before the
+  mapping, so the bars are -1.
+* ``face_detection_short_range.pbtxt`` and ``calculators/tflite/ssd_anchors_calculator.cc``:
+  896 anchors, strides 8 (16x16 cells, 2 anchors each) and 16 (8x8 cells, 6 anchors each),
+  centres at the cells' middles, fixed size 1.
+* ``calculators/tensor/tensors_to_detections_calculator.cc``: 16 values per anchor (box
+  ``dx, dy, w, h`` then six keypoints, in 128 px units), linear decoding around the anchor,
+  logits clipped to [-100, 100], sigmoid score, kept from 0.5.
+* ``calculators/util/non_max_suppression_calculator.cc``: weighted NMS, IoU > 0.3, the
+  score-weighted mean of the overlapping boxes with the top box's score.
+
+cv2.dnn takes the input as NCHW; one image per forward pass (batched outputs come back
+mixed up in OpenCV 5.1). Faces narrower than about 12 % of the image's longer side are
+missed (the model is for faces near the camera).
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+from . import registry
+from .errors import BackendUnavailableError, BadInputError
+
+INPUT_SIZE = 128
+MIN_SCORE = 0.5
+NMS_IOU = 0.3
+# (stride, anchors per cell) after merging the layers of equal stride (ssd_anchors_calculator).
+ANCHOR_LAYERS = ((8, 2), (16, 6))
+
+Box = tuple[float, float, float, float, float]  # x0, y0, x1, y1 (photo px), score
+
+
+def missing_model_message(models_dir: str | None = None) -> str:
+    where = registry.models_dirs(models_dir)[0] / "face"
+    return (
+        f"no face detector weights: run `{registry.FACE_FETCH}` (needs internet) "
+        f"or put {registry.FACE_FILE} in {where}"
+    )
+
+
+def model_path(models_dir: str | None = None) -> Path:
+    """The detector's weights, or a :class:`BackendUnavailableError` naming the fetch."""
+    found = registry.locate_face_model(models_dir)
+    if found is None:
+        raise BackendUnavailableError(missing_model_message(models_dir))
+    return found
+
+
+@lru_cache(maxsize=4)
+def _load_net(path: str) -> Any:
+    if not hasattr(cv2, "dnn") or not hasattr(cv2.dnn, "readNetFromTFLite"):
+        raise BackendUnavailableError(
+            f"this OpenCV ({cv2.__version__}) has no cv2.dnn.readNetFromTFLite; "
+            "pip install 'opencv-python-headless>=4.9'"
+        )
+    try:
+        return cv2.dnn.readNetFromTFLite(path)
+    except cv2.error as exc:
+        msg = str(exc).strip().splitlines()[-1] if str(exc).strip() else repr(exc)
+        raise BackendUnavailableError(
+            f"OpenCV cannot load the face model {path}: {msg}; re-run `{registry.FACE_FETCH}`"
+        ) from exc
+
+
+@lru_cache(maxsize=1)
+def anchors() -> np.ndarray:
+    """The 896 anchor centres (x, y) in [0, 1], in the model's output order."""
+    out = []
+    for stride, per_cell in ANCHOR_LAYERS:
+        n = INPUT_SIZE // stride
+        for y in range(n):
+            for x in range(n):
+                out.extend([((x + 0.5) / n, (y + 0.5) / n)] * per_cell)
+    return np.asarray(out, dtype=np.float64)
+
+
+def _letterbox(rgb: np.ndarray) -> tuple[np.ndarray, float, int, int]:
+    """The NCHW [-1, 1] input, the scale and the pad offsets (x, y) in tensor px."""
+    h, w = rgb.shape[:2]
+    s = INPUT_SIZE / max(h, w)
+    nw, nh = max(1, round(w * s)), max(1, round(h * s))
+    small = cv2.resize(rgb, (nw, nh), interpolation=cv2.INTER_AREA)
+    px, py = (INPUT_SIZE - nw) // 2, (INPUT_SIZE - nh) // 2
+    x = np.full((INPUT_SIZE, INPUT_SIZE, 3), -1.0, dtype=np.float32)
+    x[py : py + nh, px : px + nw] = small.astype(np.float32) * (2.0 / 255.0) - 1.0
+    return x.transpose(2, 0, 1)[None], s, px, py
+
+
+def _iou(box: np.ndarray, others: np.ndarray) -> np.ndarray:
+    x0 = np.maximum(box[0], others[:, 0])
+    y0 = np.maximum(box[1], others[:, 1])
+    x1 = np.minimum(box[2], others[:, 2])
+    y1 = np.minimum(box[3], others[:, 3])
+    inter = np.clip(x1 - x0, 0, None) * np.clip(y1 - y0, 0, None)
+    area = (box[2] - box[0]) * (box[3] - box[1])
+    areas = (others[:, 2] - others[:, 0]) * (others[:, 3] - others[:, 1])
+    union = area + areas - inter
+    return np.where(union > 0, inter / np.where(union > 0, union, 1), 0.0)
+
+
+def weighted_nms(boxes: np.ndarray, scores: np.ndarray) -> list[tuple[np.ndarray, float]]:
+    """MediaPipe's weighted NMS: the top box and every box with IoU > 0.3 against it become
+    their score-weighted mean, with the top score; repeat on the rest."""
+    order = np.argsort(-scores, kind="stable")
+    boxes, scores = boxes[order], scores[order]
+    out = []
+    while len(scores):
+        ious = _iou(boxes[0], boxes)
+        group = ious > NMS_IOU
+        group[0] = True
+        wts = scores[group]
+        mean = (boxes[group] * wts[:, None]).sum(axis=0) / wts.sum()
+        out.append((mean, float(scores[0])))
+        boxes, scores = boxes[~group], scores[~group]
+    return out
+
+
+def detect_faces(rgb: np.ndarray, model: str | Path | None = None) -> list[Box]:
+    """Faces in ``rgb`` (H x W x 3 uint8, RGB), best first: ``(x0, y0, x1, y1, score)`` in
+    the image's pixels. ``model``: the .tflite (default: found in the models dirs)."""
+    if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.shape[0] < 1 or rgb.shape[1] < 1:
+        raise BadInputError(f"detect_faces needs an H x W x 3 image, got shape {rgb.shape}")
+    net = _load_net(str(model if model is not None else model_path()))
+    blob, s, px, py = _letterbox(np.ascontiguousarray(rgb, dtype=np.uint8))
+    net.setInput(blob)
+    reg, logit = net.forward(["regressors", "classificators"])
+    reg = np.asarray(reg, dtype=np.float64).reshape(-1, 16)
+    logit = np.clip(np.asarray(logit, dtype=np.float64).reshape(-1), -100.0, 100.0)
+    score = 1.0 / (1.0 + np.exp(-logit))
+    keep = score >= MIN_SCORE
+    if not keep.any():
+        return []
+    a = anchors()[keep]
+    r = reg[keep]
+    cx, cy = r[:, 0] / INPUT_SIZE + a[:, 0], r[:, 1] / INPUT_SIZE + a[:, 1]
+    w, h = r[:, 2] / INPUT_SIZE, r[:, 3] / INPUT_SIZE
+    boxes = np.stack([cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2], axis=1)
+    out: list[Box] = []
+    for box, sc in weighted_nms(boxes, score[keep]):
+        x = (box[[0, 2]] * INPUT_SIZE - px) / s
+        y = (box[[1, 3]] * INPUT_SIZE - py) / s
+        out.append((float(x[0]), float(y[0]), float(x[1]), float(y[1]), sc))
+    return out
+
+
+def detect_many(images: Any, model: str | Path | None = None) -> list[list[Box]]:
+    """:func:`detect_faces` on each image of ``images`` (an N x H x W x 3 stack or a list)."""
+    path = model if model is not None else model_path()
+    return [detect_faces(np.asarray(im), path) for im in images]
+
+
+def read_stack(path: str | Path) -> np.ndarray:
+    """An N x H x W x 3 uint8 stack from a .npy file (the partial paintings ld-cli writes)."""
+    try:
+        stack = np.load(path, allow_pickle=False)
+    except (OSError, ValueError) as exc:
+        raise BadInputError(f"cannot read the image stack {path}: {exc}") from exc
+    if stack.dtype != np.uint8 or stack.ndim != 4 or stack.shape[3] != 3 or 0 in stack.shape:
+        raise BadInputError(
+            f"{path}: an image stack is N x H x W x 3 uint8, got {stack.dtype} {stack.shape}"
+        )
+    return stack
