@@ -1,10 +1,14 @@
 //! `ldcore.eval(plan, scene, ...)`: the order quality of a plan against its scene, as
 //! `ld-cli eval --json` prints it (ld-core's `evaluation`), as a dict; with `lpips=True`
-//! also LPIPS of the finished painting through `ldcore.lpips` (the `models` extra).
+//! also LPIPS of the finished painting through `ldcore.lpips` (the `models` extra); the face
+//! onset with the sidecar's face detector in-process (`ldcore.face`).
 
 use std::path::PathBuf;
 
-use ld_core::evaluation::{DEFAULT_BAND_PX, DEFAULT_EARLY_FRACTION, EvalParams, evaluate_keeping};
+use ld_core::evaluation::{
+    DEFAULT_BAND_PX, DEFAULT_EARLY_FRACTION, EvalParams, FaceBox, FaceOnset, evaluate_for_faces,
+    evaluate_keeping,
+};
 use pyo3::prelude::*;
 
 use crate::convert::{image_array, to_py};
@@ -21,9 +25,12 @@ use crate::scene_class::Scene;
 /// --json` prints (docs/evaluation.md lists every key). `lpips=True` adds LPIPS of the finished
 /// painting (needs the `models` extra and the weights in `lpips_weights`, see
 /// `ldcore.lpips`). `band_px` (the silhouette band, 4 px) and `early_fraction` (0.25) take
-/// ld-core's defaults when not given. The GIL is released while measuring.
+/// ld-core's defaults when not given. `face=True` (the default) measures the face onset with
+/// the face detector in this process (`ldcore.perception`, weights from `models_dir` or the
+/// models dirs); without it `face` is `{"status": "no detector", "why": ...}`. The GIL is
+/// released while measuring.
 #[pyfunction]
-#[pyo3(signature = (plan, scene, band_px=None, early_fraction=None, row_band_px=None, cell=None, lpips=false, lpips_weights=None))]
+#[pyo3(signature = (plan, scene, band_px=None, early_fraction=None, row_band_px=None, cell=None, lpips=false, lpips_weights=None, face=true, models_dir=None))]
 #[allow(clippy::too_many_arguments)]
 fn eval<'py>(
     py: Python<'py>,
@@ -35,6 +42,8 @@ fn eval<'py>(
     cell: Option<&Bound<'py, Cell>>,
     lpips: bool,
     lpips_weights: Option<PathBuf>,
+    face: bool,
+    models_dir: Option<PathBuf>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let plan = &plan.get().inner;
     let scene = &scene.get().inner;
@@ -51,9 +60,20 @@ fn eval<'py>(
         mm_per_px: Some(mm_per_px),
         ..EvalParams::default()
     };
-    let (mut evaluation, mut finished) = py
-        .detach(|| evaluate_keeping(plan, scene, &params, if lpips { &[1.0] } else { &[] }))
-        .map_err(core_err)?;
+    let keep: &[f64] = if lpips { &[1.0] } else { &[] };
+    let (mut evaluation, mut finished) = if face {
+        let (mut e, shots, frames) = py
+            .detach(|| evaluate_for_faces(plan, scene, &params, keep))
+            .map_err(core_err)?;
+        e.face = face_onset(py, &frames, models_dir)?;
+        (e, shots)
+    } else {
+        let (mut e, shots) = py
+            .detach(|| evaluate_keeping(plan, scene, &params, keep))
+            .map_err(core_err)?;
+        e.face = FaceOnset::not_measured("face=False");
+        (e, shots)
+    };
     if let Some(last) = finished.pop().filter(|_| lpips) {
         let painting = image_array(py, last.image)?;
         let photo = image_array(
@@ -72,6 +92,42 @@ fn eval<'py>(
         evaluation.lpips_note = note;
     }
     to_py(py, &evaluation)
+}
+
+/// The face onset of `frames` with `ldcore.face.boxes` (the detector in this process).
+fn face_onset(
+    py: Python<'_>,
+    frames: &ld_core::evaluation::face::FaceFrames,
+    models_dir: Option<PathBuf>,
+) -> PyResult<FaceOnset> {
+    let images = frames
+        .images
+        .iter()
+        .map(|im| image_array(py, im.clone()))
+        .collect::<PyResult<Vec<_>>>()?;
+    let dir = models_dir.map(|d| d.display().to_string());
+    let found = py
+        .import("ldcore.face")?
+        .call_method1("boxes", (images, dir))?;
+    if let Ok(why) = found.extract::<String>() {
+        return Ok(FaceOnset::no_detector(why));
+    }
+    let lists: Vec<Vec<(f64, f64, f64, f64, f64)>> = found.extract()?;
+    let boxes: Vec<Vec<FaceBox>> = lists
+        .into_iter()
+        .map(|l| {
+            l.into_iter()
+                .map(|(x0, y0, x1, y1, score)| FaceBox {
+                    x0,
+                    y0,
+                    x1,
+                    y1,
+                    score,
+                })
+                .collect()
+        })
+        .collect();
+    frames.onset(&boxes).map_err(core_err)
 }
 
 /// Registers `eval` in the module.

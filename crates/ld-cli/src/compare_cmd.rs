@@ -13,14 +13,17 @@ use ld_core::atomic::write_bytes;
 use ld_core::comparison::contact_sheet::contact_sheet;
 use ld_core::comparison::curves_plot::progress_plot;
 use ld_core::comparison::table::{Row, markdown, rows};
-use ld_core::comparison::{Compared, VARIANTS, compare_variant, same_strokes};
+use ld_core::comparison::{
+    Compared, VARIANTS, compare_variant, compare_variant_with_faces, same_strokes,
+};
+use ld_core::evaluation::FaceOnset;
 use ld_core::{PlanParams, Scene};
 
 use crate::BadInput;
 use crate::batch::{InputKind, Summary, fmt, list_inputs, output_folder, pool, run_jobs};
 use crate::eval_cmd::EvalOptions;
 use crate::outdir::Staging;
-use crate::perception::PerceptionArgs;
+use crate::perception::{FaceDetector, PerceptionArgs};
 
 /// Arguments of `ld-cli compare`.
 #[derive(Debug, Args)]
@@ -44,7 +47,8 @@ pub struct CompareArgs {
     pub options: EvalOptions,
     #[command(flatten)]
     pub perception: PerceptionArgs,
-    /// Output folder: compare.md, compare.json, progress.png, contact.png.
+    /// Output folder: compare.md, compare.json, progress.png (with each order's face onset
+    /// marked), contact.png.
     #[arg(short = 'o', long = "out")]
     pub out: PathBuf,
     /// Print the JSON table on stdout instead of the markdown one.
@@ -103,11 +107,24 @@ fn compare_one(args: &CompareArgs, input: &Path, out: &Path) -> anyhow::Result<V
     )?;
     params.validate_for(scene.pixel_count())?;
     let eval = args.options.params(scene.width_px, scene.height_px)?;
+    let detector = FaceDetector {
+        python: args.perception.python.clone(),
+        models_dir: args.perception.models_dir.clone(),
+    };
+    let detect = |frames: &ld_core::evaluation::face::FaceFrames| detector.onset(frames);
     let run = || {
         VARIANTS
             .par_iter()
-            .map(|&v| compare_variant(&scene, &params, v, &eval))
-            .collect::<Result<Vec<Compared>, _>>()
+            .map(|&v| {
+                if args.options.no_face {
+                    let mut c = compare_variant(&scene, &params, v, &eval)?;
+                    c.evaluation.face = FaceOnset::not_measured("--no-face");
+                    Ok(c)
+                } else {
+                    compare_variant_with_faces(&scene, &params, v, &eval, &detect)
+                }
+            })
+            .collect::<anyhow::Result<Vec<Compared>>>()
     };
     // Inside a folder's job the orders share the folder's workers.
     let compared = if rayon::current_thread_index().is_some() {
@@ -144,9 +161,15 @@ fn compare_one(args: &CompareArgs, input: &Path, out: &Path) -> anyhow::Result<V
         &staging.path("compare.json"),
         &serde_json::to_vec_pretty(&value)?,
     )?;
-    let curves: Vec<(&str, &ld_core::evaluation::ProgressCurve)> = compared
+    let curves: Vec<ld_core::comparison::curves_plot::Series<'_>> = compared
         .iter()
-        .map(|c| (c.variant.label, &c.evaluation.progress))
+        .map(|c| {
+            (
+                c.variant.label,
+                &c.evaluation.progress,
+                c.evaluation.face.face_onset,
+            )
+        })
         .collect();
     write_png(&progress_plot(&curves)?, &staging.path("progress.png"))?;
     let sheet: Vec<(&str, &[ld_core::evaluation::Snapshot])> = compared
@@ -199,6 +222,9 @@ fn compare_folder(args: &CompareArgs, interactive: bool) -> anyhow::Result<()> {
             "pen-up travel (mm)",
             "MAE area ÷ blank",
             "final MAE",
+            "subject MAE",
+            "background MAE",
+            "face onset",
         ],
         &outcomes,
         |input, table| {
@@ -215,6 +241,9 @@ fn compare_folder(args: &CompareArgs, interactive: bool) -> anyhow::Result<()> {
                         fmt(Some(r.pen_up_travel), 0),
                         fmt(Some(r.mae_area_over_blank), 3),
                         fmt(Some(r.final_mae), 2),
+                        fmt(r.subject_mae, 2),
+                        fmt(r.background_mae, 2),
+                        r.face.clone(),
                     ];
                     let mut row = serde_json::to_value(r).unwrap_or_default();
                     row["input"] = json!(input.name);

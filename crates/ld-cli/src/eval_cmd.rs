@@ -9,7 +9,8 @@ use clap::Args;
 use serde_json::json;
 
 use ld_core::evaluation::{
-    DEFAULT_BAND_PX, DEFAULT_EARLY_FRACTION, EvalParams, Evaluation, evaluate,
+    DEFAULT_BAND_PX, DEFAULT_EARLY_FRACTION, EvalParams, Evaluation, FaceOnset, FaceStatus,
+    evaluate_for_faces,
 };
 use ld_core::plan_io::read_plan_within;
 use ld_core::{Plan, Scene};
@@ -17,6 +18,7 @@ use ld_core::{Plan, Scene};
 use crate::BadInput;
 use crate::batch::{InputKind, Summary, fmt, list_inputs, output_folder, run_jobs};
 use crate::cell_cmd::load_cell;
+use crate::perception::FaceDetector;
 
 /// How to measure: shared by `eval` and `compare`.
 #[derive(Debug, Args, Clone)]
@@ -34,6 +36,9 @@ pub struct EvalOptions {
     /// The cell whose canvas gives the mm figures (default: the built-in cell).
     #[arg(long)]
     pub cell: Option<PathBuf>,
+    /// Do not run the face detector (the face onset is then "not measured").
+    #[arg(long)]
+    pub no_face: bool,
     #[command(flatten)]
     pub limits: crate::limit_args::LimitArgs,
 }
@@ -70,6 +75,13 @@ pub struct EvalArgs {
     pub scene: Option<PathBuf>,
     #[command(flatten)]
     pub options: EvalOptions,
+    /// Python interpreter with `ldcore.perception` for the face detector (default: $LD_PYTHON,
+    /// the project's .venv, python3).
+    #[arg(long)]
+    pub python: Option<PathBuf>,
+    /// Folder of local model weights for the face detector (also $LD_MODELS_DIR).
+    #[arg(long)]
+    pub models_dir: Option<PathBuf>,
     /// Print one JSON object on stdout.
     #[arg(long)]
     pub json: bool,
@@ -81,18 +93,40 @@ pub struct EvalArgs {
     pub jobs: Option<usize>,
 }
 
+/// Evaluates `plan` against `scene`, with the face onset measured by `detector` unless
+/// `--no-face`; also returns the snapshots at `keep`.
+pub fn evaluate_with_faces(
+    plan: &Plan,
+    scene: &Scene,
+    params: &EvalParams,
+    options: &EvalOptions,
+    detector: &FaceDetector,
+    keep: &[f64],
+) -> anyhow::Result<(Evaluation, Vec<ld_core::evaluation::Snapshot>)> {
+    if options.no_face {
+        let (mut e, shots) = ld_core::evaluation::evaluate_keeping(plan, scene, params, keep)?;
+        e.face = FaceOnset::not_measured("--no-face");
+        return Ok((e, shots));
+    }
+    let (mut e, shots, frames) = evaluate_for_faces(plan, scene, params, keep)?;
+    e.face = detector.onset(&frames)?;
+    Ok((e, shots))
+}
+
 /// Evaluates one plan file against one scene file.
 pub fn eval_files(
     plan: &Path,
     scene: &Path,
     options: &EvalOptions,
+    detector: &FaceDetector,
 ) -> anyhow::Result<(Evaluation, serde_json::Value)> {
     let limits = options.limits.limits();
     let plan_data = in_logged_order(plan, read_plan_within(plan, &limits)?)?;
     let scene_data = Scene::read_npz_within(scene, &limits)?;
     let c = plan_data.meta.canvas;
     let params = options.params(c.width_px, c.height_px)?;
-    let evaluation = evaluate(&plan_data, &scene_data, &params)?;
+    let (evaluation, _) =
+        evaluate_with_faces(&plan_data, &scene_data, &params, options, detector, &[])?;
     let mut value = serde_json::to_value(&evaluation)?;
     value["plan"] = plan.display().to_string().into();
     value["scene"] = scene.display().to_string().into();
@@ -107,15 +141,37 @@ fn in_logged_order(path: &Path, plan: Plan) -> anyhow::Result<Plan> {
     Ok(ld_sched::run::in_logged_order(plan, &bytes)?)
 }
 
+/// The face onset in a sentence.
+fn describe_face(face: &FaceOnset) -> String {
+    let why = face.why.as_deref().unwrap_or("");
+    match (face.status, face.face_onset) {
+        (FaceStatus::Measured, Some(f)) => format!(
+            "face onset {f:.2}: the photo's face found (IoU ≥ {}) from {:.0} % of the strokes on",
+            face.iou_min,
+            f * 100.0
+        ),
+        (FaceStatus::Measured, None) => format!(
+            "face onset none: the photo's face is not found (IoU ≥ {}) in the finished painting",
+            face.iou_min
+        ),
+        (FaceStatus::NoFaceInPhoto, _) => "face onset none: no face in the photo".into(),
+        (FaceStatus::NoDetector, _) => format!("face onset not measured: no detector ({why})"),
+        (FaceStatus::NotMeasured, _) => format!("face onset not measured ({why})"),
+    }
+}
+
 /// A human-readable summary of an evaluation (what `eval` prints without `--json`).
 pub fn describe(e: &Evaluation) -> String {
     let mut out = String::new();
     let pct = |f: f64| format!("{:>5} %", f * 100.0);
-    out.push_str("strokes drawn |   MAE  |  SSIM  | PSNR dB | MAE things | SSIM things\n");
+    out.push_str(
+        "strokes drawn |   MAE  |  SSIM  | PSNR dB | MAE things | SSIM things | MAE background\n",
+    );
     for (k, p) in e.progress.points.iter().enumerate() {
         let t = e.progress_things.as_ref().and_then(|c| c.points.get(k));
+        let b = e.subject_background.as_ref().and_then(|c| c.points.get(k));
         out.push_str(&format!(
-            "{} {:>5} | {:>6.2} | {:>6.4} | {:>7.2} | {:>10} | {:>11}\n",
+            "{} {:>5} | {:>6.2} | {:>6.4} | {:>7.2} | {:>10} | {:>11} | {:>14}\n",
             pct(p.fraction),
             p.strokes,
             p.score.mae,
@@ -123,6 +179,7 @@ pub fn describe(e: &Evaluation) -> String {
             p.score.psnr,
             fmt(t.map(|t| t.score.mae), 2),
             fmt(t.map(|t| t.score.ssim), 4),
+            fmt(b.map(|b| b.background_mae), 2),
         ));
     }
     let s = &e.silhouette_first;
@@ -137,7 +194,9 @@ pub fn describe(e: &Evaluation) -> String {
          raster monotonicity {} ({} of {} steps; row band {} px)\n\
          step median {} / p90 {} canvas diagonals\n\
          pen-up travel {} mm, pen-down {} mm, {} colour changes, overdraw max {}\n\
-         final MAE {:.2}, SSIM {:.4}; LPIPS not computed: {}\n",
+         final MAE {:.2}, SSIM {:.4}; subject MAE {}, background MAE {}\n\
+         {}\n\
+         LPIPS not computed: {}\n",
         fmt(Some(e.progress.mae_area_over_blank), 3),
         fmt(e.progress_things.as_ref().map(|p| p.mae_area_over_blank), 3),
         fmt(s.share, 3),
@@ -159,6 +218,9 @@ pub fn describe(e: &Evaluation) -> String {
         c.overdraw_max,
         e.final_mae,
         e.final_ssim,
+        fmt(e.subject_mae, 2),
+        fmt(e.background_mae, 2),
+        describe_face(&e.face),
         e.lpips_note,
     ));
     out
@@ -198,7 +260,7 @@ pub fn run_eval(args: &EvalArgs, interactive: bool) -> anyhow::Result<()> {
         .scene
         .as_ref()
         .ok_or_else(|| BadInput("give the plan's scene with --scene scene.npz".into()))?;
-    let (evaluation, value) = eval_files(&args.plan, scene, &args.options)?;
+    let (evaluation, value) = eval_files(&args.plan, scene, &args.options, &detector(args))?;
     #[allow(clippy::print_stdout)]
     if args.json {
         println!("{value}");
@@ -208,6 +270,13 @@ pub fn run_eval(args: &EvalArgs, interactive: bool) -> anyhow::Result<()> {
     Ok(())
 }
 
+fn detector(args: &EvalArgs) -> FaceDetector {
+    FaceDetector {
+        python: args.python.clone(),
+        models_dir: args.models_dir.clone(),
+    }
+}
+
 fn eval_folder(args: &EvalArgs, interactive: bool) -> anyhow::Result<()> {
     let inputs = list_inputs(&args.plan, &[InputKind::Plan])?;
     if let Some(out) = &args.out {
@@ -215,7 +284,12 @@ fn eval_folder(args: &EvalArgs, interactive: bool) -> anyhow::Result<()> {
     }
     let outcomes = run_jobs(inputs, args.jobs, interactive, "eval", |input| {
         let scene = scene_for(&input.path, &input.name, args.scene.as_ref())?;
-        eval_files(&plan_file(&input.path), &scene, &args.options)
+        eval_files(
+            &plan_file(&input.path),
+            &scene,
+            &args.options,
+            &detector(args),
+        )
     })?;
     let summary = Summary::of(
         format!("ld-cli eval {}", args.plan.display()),
@@ -229,6 +303,9 @@ fn eval_folder(args: &EvalArgs, interactive: bool) -> anyhow::Result<()> {
             "MAE area ÷ blank",
             "final MAE",
             "final SSIM",
+            "subject MAE",
+            "background MAE",
+            "face onset",
         ],
         &outcomes,
         |input, (e, value)| {
@@ -242,6 +319,9 @@ fn eval_folder(args: &EvalArgs, interactive: bool) -> anyhow::Result<()> {
                 fmt(Some(e.progress.mae_area_over_blank), 3),
                 fmt(Some(e.final_mae), 2),
                 fmt(Some(e.final_ssim), 4),
+                fmt(e.subject_mae, 2),
+                fmt(e.background_mae, 2),
+                e.face.cell(),
             ];
             let mut row = value.clone();
             row["name"] = json!(input.name);

@@ -1,5 +1,6 @@
 //! Running the perception sidecar (`python -m ldcore.perception`) on a photo, as a subprocess
-//! with a timeout. The interpreter comes from `--python`, `LD_PYTHON`, or the project's
+//! with a timeout, and its face detector on the partial paintings of an evaluation
+//! ([`FaceDetector`]: all of them in one `.npy` stack, one process). The interpreter comes from `--python`, `LD_PYTHON`, or the project's
 //! virtual environment (`.venv` beside the checkout or the working folder), else `python3`.
 
 use std::ffi::OsString;
@@ -11,6 +12,8 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, anyhow};
 use clap::Args;
 
+use ld_core::evaluation::face::FaceFrames;
+use ld_core::evaluation::{FaceBox, FaceOnset};
 use ld_core::{Limits, Scene};
 
 use crate::BadInput;
@@ -174,11 +177,31 @@ pub struct SidecarCall<'a> {
     pub cleanup: Option<&'a Path>,
 }
 
+/// How a sidecar run ended.
+#[derive(Debug)]
+pub struct Finished {
+    /// The exit code; `None` when killed by a signal.
+    pub code: Option<i32>,
+    /// The exit status, as the system words it.
+    pub status: String,
+    pub stdout: String,
+    /// The last line on stderr, without the sidecar's prefix.
+    pub message: String,
+}
+
 impl SidecarCall<'_> {
     /// Runs the sidecar with `argv` after `-m ldcore.perception`; returns the JSON summary
     /// (the last JSON object on stdout). Exit 2 is the user's bad input ([`BadInput`], its
     /// one line); any other failure is a [`SidecarFault`].
     pub fn run(&self, argv: &[OsString], interactive: bool) -> anyhow::Result<serde_json::Value> {
+        let finished = self.wait(argv, interactive)?;
+        self.summary(finished)
+    }
+
+    /// Starts the sidecar with `argv` and waits for it (within the timeout): its exit code,
+    /// stdout and last stderr line. An interpreter that cannot start or has no `ldcore` is a
+    /// plain error; a timeout a [`SidecarFault`].
+    pub fn wait(&self, argv: &[OsString], interactive: bool) -> anyhow::Result<Finished> {
         let python = &self.python;
         let cleanup = || {
             if let Some(p) = self.cleanup {
@@ -259,17 +282,40 @@ impl SidecarCall<'_> {
                     .to_string()
             })
             .unwrap_or_else(|| format!("exit status {status}"));
-        match status.code() {
+        if status.code() != Some(0)
+            && (stderr.contains("No module named ldcore")
+                || stderr.contains("No module named 'ldcore'"))
+        {
+            return Err(anyhow!(
+                "Python '{}' has no ldcore package (pip install ./py, or run from the checkout after `make venv`)",
+                python.display()
+            ));
+        }
+        Ok(Finished {
+            code: status.code(),
+            status: status.to_string(),
+            stdout,
+            message,
+        })
+    }
+
+    /// The JSON summary of a finished run, or the error its exit code stands for (see
+    /// [`SidecarCall::run`]).
+    pub fn summary(&self, finished: Finished) -> anyhow::Result<serde_json::Value> {
+        let cleanup = || {
+            if let Some(p) = self.cleanup {
+                let _ = std::fs::remove_file(p);
+            }
+        };
+        let Finished {
+            code,
+            status,
+            stdout,
+            message,
+        } = finished;
+        match code {
             Some(0) => {}
             Some(2) => return Err(BadInput(format!("{}{message}", self.bad_input)).into()),
-            _ if stderr.contains("No module named ldcore")
-                || stderr.contains("No module named 'ldcore'") =>
-            {
-                return Err(anyhow!(
-                    "Python '{}' has no ldcore package (pip install ./py, or run from the checkout after `make venv`)",
-                    python.display()
-                ));
-            }
             Some(code) => {
                 cleanup();
                 return Err(fault(format!("failed with exit code {code}: {message}")));
@@ -293,4 +339,101 @@ impl SidecarCall<'_> {
         };
         Ok(summary)
     }
+}
+
+/// Where the face detector runs: the sidecar's interpreter and models folder.
+#[derive(Debug, Clone, Default)]
+pub struct FaceDetector {
+    /// `--python` (default: [`interpreter`]'s choice).
+    pub python: Option<PathBuf>,
+    /// `--models-dir` (default: the sidecar's models dirs).
+    pub models_dir: Option<PathBuf>,
+}
+
+/// A `.npy` file of the `images` (all of one size) as an `N × H × W × 3` uint8 stack.
+fn write_npy(path: &Path, images: &[ld_core::render::RgbImage]) -> anyhow::Result<()> {
+    use std::io::Write;
+    let (w, h) = images.first().map_or((0, 0), |i| (i.width_px, i.height_px));
+    let mut header = format!(
+        "{{'descr': '|u1', 'fortran_order': False, 'shape': ({}, {h}, {w}, 3), }}",
+        images.len()
+    );
+    // The magic, version 1.0 and a header padded to a multiple of 64 bytes ending in '\n'.
+    let unpadded = 10 + header.len() + 1;
+    header.push_str(&" ".repeat((64 - unpadded % 64) % 64));
+    header.push('\n');
+    let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
+    f.write_all(b"\x93NUMPY\x01\x00")?;
+    f.write_all(&u16::try_from(header.len())?.to_le_bytes())?;
+    f.write_all(header.as_bytes())?;
+    for im in images {
+        f.write_all(&im.data)?;
+    }
+    f.flush()?;
+    Ok(())
+}
+
+impl FaceDetector {
+    /// The face onset of `frames`: the sidecar's `face detect` on all of them in one process.
+    /// A detector that cannot run here (no model: exit 1; no Python or no `ldcore`) gives
+    /// [`FaceOnset::no_detector`] with the reason; a sidecar that misbehaves is an error.
+    pub fn onset(&self, frames: &FaceFrames) -> anyhow::Result<FaceOnset> {
+        let dir = tempfile::Builder::new().prefix("ld-faces-").tempdir()?;
+        let stack = dir.path().join("frames.npy");
+        write_npy(&stack, &frames.images)?;
+        let mut argv: Vec<OsString> = vec!["face".into(), "detect".into(), stack.into()];
+        if let Some(m) = &self.models_dir {
+            argv.push("--models-dir".into());
+            argv.push(m.into());
+        }
+        let call = SidecarCall {
+            python: interpreter(self.python.as_ref()),
+            timeout_s: 600.0,
+            spinner: "faces",
+            bad_input: "face detector: ",
+            cleanup: None,
+        };
+        let finished = match call.wait(&argv, false) {
+            Ok(f) => f,
+            Err(e) if e.downcast_ref::<SidecarFault>().is_none() => {
+                return Ok(FaceOnset::no_detector(e.to_string()));
+            }
+            Err(e) => return Err(e),
+        };
+        if finished.code == Some(1) {
+            return Ok(FaceOnset::no_detector(finished.message));
+        }
+        let stdout = finished.stdout.clone();
+        call.summary(finished)?;
+        let mut boxes = vec![Vec::new(); frames.images.len()];
+        let mut answered = 0;
+        for line in stdout.lines().filter(|l| l.contains("\"image\"")) {
+            let row: FaceLine = serde_json::from_str(line)
+                .map_err(|e| fault(format!("face detect printed {line:?} ({e})")))?;
+            let slot = boxes
+                .get_mut(row.image)
+                .ok_or_else(|| fault(format!("face detect answered for image {}", row.image)))?;
+            *slot = row
+                .faces
+                .iter()
+                .map(|v| FaceBox::from_values(v))
+                .collect::<Option<Vec<_>>>()
+                .ok_or_else(|| fault(format!("face detect printed a bad box in {line:?}")))?;
+            answered += 1;
+        }
+        if answered != frames.images.len() {
+            return Err(fault(format!(
+                "face detect answered for {answered} of {} images",
+                frames.images.len()
+            )));
+        }
+        Ok(frames.onset(&boxes)?)
+    }
+}
+
+/// One line of `face detect`'s output.
+#[derive(Debug, serde::Deserialize)]
+struct FaceLine {
+    image: usize,
+    faces: Vec<Vec<f64>>,
 }

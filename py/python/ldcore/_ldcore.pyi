@@ -350,6 +350,8 @@ def eval(
     cell: Cell | None = None,
     lpips: bool = False,
     lpips_weights: _Path | None = None,
+    face: bool = True,
+    models_dir: _Path | None = None,
 ) -> dict[str, Any]: ...
 
 # The flight recorder (py/src/cell_log.rs): cell_log.mcap, what the arms really did, in the

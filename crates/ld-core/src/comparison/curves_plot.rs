@@ -1,7 +1,9 @@
 //! The progress curves of several orders in one picture: MAE (left) and SSIM (right) of the
 //! partial canvas against the photo over the strokes drawn, one coloured line per order,
 //! the blank canvas at 0. The stroke axis is square-root scaled so that the early
-//! checkpoints (2.5, 5, 10 %) — where orders differ most — are apart.
+//! checkpoints (2.5, 5, 10 %) — where orders differ most — are apart. An order's face onset
+//! (the fraction from which a face detector finds the photo's face) is a dashed vertical
+//! line in the order's colour with a triangle on top, and is named in the legend.
 //!
 //! Drawn with tiny-skia (already the renderer's) and the `font8x8` bitmap font for labels: a
 //! plotting crate (plotters) would need a TrueType font from the system or shipped with us
@@ -103,18 +105,45 @@ impl Panel {
     }
 }
 
+/// A dashed vertical line at `x` over the panel, with a triangle pointing down on top.
+fn onset_mark(pixmap: &mut Pixmap, panel: &Panel, x: f32, color: Color) {
+    // Two whole pixel columns wide, so that the dashes are solid colour.
+    let x = x.round();
+    let dash = 6.0;
+    let mut y = panel.y0;
+    while y < panel.y0 + PANEL_H {
+        let end = (y + dash).min(panel.y0 + PANEL_H);
+        line(pixmap, &[(x, y), (x, end)], color, 2.0);
+        y += 2.0 * dash;
+    }
+    let mut pb = PathBuilder::new();
+    pb.move_to(x - 5.0, panel.y0 - 9.0);
+    pb.line_to(x + 5.0, panel.y0 - 9.0);
+    pb.line_to(x, panel.y0 - 1.0);
+    pb.close();
+    if let Some(path) = pb.finish() {
+        pixmap.fill_path(
+            &path,
+            &paint(color),
+            tiny_skia::FillRule::Winding,
+            Transform::identity(),
+            None,
+        );
+    }
+}
+
 fn draw_panel(
     pixmap: &mut Pixmap,
     panel: &Panel,
     title: &str,
-    series: &[(&str, &ProgressCurve)],
+    series: &[Series<'_>],
     value: fn(&ImageScore) -> f64,
 ) {
     let ink = Color::from_rgba8(40, 40, 40, 255);
     let grid = Color::from_rgba8(225, 225, 225, 255);
     let values: Vec<f64> = series
         .iter()
-        .flat_map(|(_, c)| {
+        .flat_map(|(_, c, _)| {
             std::iter::once(value(&c.blank)).chain(c.points.iter().map(|p| value(&p.score)))
         })
         .filter(|v| v.is_finite())
@@ -148,7 +177,7 @@ fn draw_panel(
         v += step;
     }
     // Vertical grid at the checkpoints of the first series.
-    if let Some((_, c)) = series.first() {
+    if let Some((_, c, _)) = series.first() {
         for p in &c.points {
             let (x, _) = panel.at(p.fraction.sqrt(), lo, lo, hi);
             line(pixmap, &[(x, panel.y0), (x, panel.y0 + PANEL_H)], grid, 1.0);
@@ -182,7 +211,18 @@ fn draw_panel(
         ink,
         1.5,
     );
-    for (k, (_, c)) in series.iter().enumerate() {
+    for (k, (_, _, onset)) in series.iter().enumerate() {
+        if let Some(f) = onset.filter(|f| f.is_finite() && (0.0..=1.0).contains(f)) {
+            let (x, _) = panel.at(f.sqrt(), lo, lo, hi);
+            onset_mark(
+                pixmap,
+                panel,
+                x,
+                rgb(SERIES_COLORS[k % SERIES_COLORS.len()]),
+            );
+        }
+    }
+    for (k, (_, c, _)) in series.iter().enumerate() {
         let color = rgb(SERIES_COLORS[k % SERIES_COLORS.len()]);
         let pts: Vec<(f32, f32)> = std::iter::once((0.0, value(&c.blank)))
             .chain(
@@ -202,8 +242,12 @@ fn draw_panel(
     }
 }
 
-/// The picture of the progress curves of `series` (label, curve), in series order.
-pub fn progress_plot(series: &[(&str, &ProgressCurve)]) -> Result<RgbImage> {
+/// One order on the plot: its label, its progress curve and its face onset (if any).
+pub type Series<'a> = (&'a str, &'a ProgressCurve, Option<f64>);
+
+/// The picture of the progress curves of `series`, in series order, with the face onsets
+/// marked.
+pub fn progress_plot(series: &[Series<'_>]) -> Result<RgbImage> {
     let legend_rows = series.len().div_ceil(3).max(1) as f32;
     let width = 2.0 * (LEFT + PANEL_W + RIGHT);
     let height = TOP + PANEL_H + BOTTOM + 12.0 + legend_rows * LEGEND_ROW + 8.0;
@@ -232,7 +276,11 @@ pub fn progress_plot(series: &[(&str, &ProgressCurve)]) -> Result<RgbImage> {
     let ink = Color::from_rgba8(40, 40, 40, 255);
     let legend_y = TOP + PANEL_H + BOTTOM + 12.0;
     let column_w = width / 3.0;
-    for (k, (label, _)) in series.iter().enumerate() {
+    for (k, (label, _, onset)) in series.iter().enumerate() {
+        let label = match onset {
+            Some(f) => format!("{label} (face {f:.2})"),
+            None => (*label).to_string(),
+        };
         let (col, row) = ((k % 3) as f32, (k / 3) as f32);
         let x = 24.0 + col * column_w;
         let y = legend_y + row * LEGEND_ROW;
@@ -245,7 +293,7 @@ pub fn progress_plot(series: &[(&str, &ProgressCurve)]) -> Result<RgbImage> {
         );
         draw_text(
             &mut pixmap,
-            label,
+            &label,
             x + 36.0,
             y + 6.0 - line_height(2) / 2.0,
             2,
@@ -284,11 +332,30 @@ mod tests {
     #[test]
     fn each_series_draws_in_its_colour() {
         let (a, b) = (curve(1.0), curve(1.3));
-        let img = progress_plot(&[("layered", &a), ("random", &b)]).unwrap();
-        let count = |c: [u8; 3]| img.data.chunks_exact(3).filter(|p| *p == c).count();
-        assert!(count(SERIES_COLORS[0]) > 200, "first series drawn");
-        assert!(count(SERIES_COLORS[1]) > 200, "second series drawn");
-        assert_eq!(count(SERIES_COLORS[2]), 0, "no third series");
+        let img = progress_plot(&[("layered", &a, None), ("random", &b, None)]).unwrap();
+        let count =
+            |img: &RgbImage, c: [u8; 3]| img.data.chunks_exact(3).filter(|p| *p == c).count();
+        assert!(count(&img, SERIES_COLORS[0]) > 200, "first series drawn");
+        assert!(count(&img, SERIES_COLORS[1]) > 200, "second series drawn");
+        assert_eq!(count(&img, SERIES_COLORS[2]), 0, "no third series");
+        // A face onset adds the series' colour in a column of both panels.
+        let marked = progress_plot(&[("layered", &a, Some(0.49)), ("random", &b, None)]).unwrap();
+        assert!(count(&marked, SERIES_COLORS[0]) > count(&img, SERIES_COLORS[0]) + 100);
+        assert_eq!(
+            count(&marked, SERIES_COLORS[1]),
+            count(&img, SERIES_COLORS[1])
+        );
+        let column = |img: &RgbImage, x: usize| {
+            (0..img.height_px)
+                .filter(|y| {
+                    let i = (y * img.width_px + x) * 3;
+                    img.data[i..i + 3] == SERIES_COLORS[0]
+                })
+                .count()
+        };
+        // sqrt(0.49) = 0.7 of the MAE panel's width.
+        let x = (LEFT + 0.7 * PANEL_W).round() as usize;
+        assert!(column(&marked, x) > 60, "{}", column(&marked, x));
         assert_eq!(nice_range(0.0, 140.0), (0.0, 140.0, 20.0));
     }
 }

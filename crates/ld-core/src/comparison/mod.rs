@@ -2,15 +2,19 @@
 //! are always grown in the layered raster order and planned without refinement (which works
 //! in each order's own drawing order), so every variant draws the same strokes
 //! (checked: [`same_strokes`]) — each plan evaluated ([`crate::evaluation`]), and the
-//! results as a table ([`table`]), a plot of the progress curves ([`curves_plot`]) and a
-//! contact sheet of the partial canvases ([`contact_sheet`]).
+//! results as a table ([`table`]), a plot of the progress curves with each order's face
+//! onset marked ([`curves_plot`]) and a contact sheet of the partial canvases
+//! ([`contact_sheet`]).
 
 pub mod contact_sheet;
 pub mod curves_plot;
 pub mod table;
 
-use crate::error::Result;
-use crate::evaluation::{EvalParams, Evaluation, Snapshot, evaluate_keeping};
+use crate::error::{CoreError, Result};
+use crate::evaluation::face::FaceFrames;
+use crate::evaluation::{
+    EvalParams, Evaluation, FaceOnset, Snapshot, evaluate_for_faces, evaluate_keeping,
+};
 use crate::params::{CellOrder, Order};
 use crate::plan::{Plan, PlanParams};
 use crate::planner::{Painting, plan_scene};
@@ -74,22 +78,48 @@ pub struct Compared {
     pub snapshots: Vec<Snapshot>,
 }
 
-/// Plans `scene` with `base` in `variant`'s order, unrefined so that every variant draws the
-/// same strokes, and evaluates the plan.
-pub fn compare_variant(
-    scene: &Scene,
-    base: &PlanParams,
-    variant: Variant,
-    eval: &EvalParams,
-) -> Result<Compared> {
+/// `scene` planned with `base` in `variant`'s order, unrefined so that every variant draws
+/// the same strokes.
+fn planned(scene: &Scene, base: &PlanParams, variant: Variant) -> Result<Painting> {
     let params = PlanParams {
         order: variant.order,
         cell_order: variant.cell_order,
         refine_passes: 0,
         ..base.clone()
     };
-    let painting = plan_scene(scene, &params, &mut |_, _, _| {})?;
+    plan_scene(scene, &params, &mut |_, _, _| {})
+}
+
+/// Plans `scene` with `base` in `variant`'s order (see [`planned`]) and evaluates the plan.
+pub fn compare_variant(
+    scene: &Scene,
+    base: &PlanParams,
+    variant: Variant,
+    eval: &EvalParams,
+) -> Result<Compared> {
+    let painting = planned(scene, base, variant)?;
     let (evaluation, snapshots) = evaluate_keeping(&painting.plan, scene, eval, &SHEET_FRACTIONS)?;
+    Ok(Compared {
+        variant,
+        painting,
+        evaluation,
+        snapshots,
+    })
+}
+
+/// [`compare_variant`] with the face onset measured by `detect` on the variant's
+/// [`FaceFrames`] (the detector runs outside ld-core).
+pub fn compare_variant_with_faces<E: From<CoreError>>(
+    scene: &Scene,
+    base: &PlanParams,
+    variant: Variant,
+    eval: &EvalParams,
+    detect: &(dyn Fn(&FaceFrames) -> std::result::Result<FaceOnset, E> + Sync),
+) -> std::result::Result<Compared, E> {
+    let painting = planned(scene, base, variant)?;
+    let (mut evaluation, snapshots, frames) =
+        evaluate_for_faces(&painting.plan, scene, eval, &SHEET_FRACTIONS)?;
+    evaluation.face = detect(&frames)?;
     Ok(Compared {
         variant,
         painting,

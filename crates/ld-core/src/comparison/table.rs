@@ -32,6 +32,14 @@ pub struct Row {
     pub overdraw_max: u32,
     pub final_mae: f64,
     pub final_ssim: f64,
+    /// The finished painting's MAE inside / outside the things' masks; `null` without things.
+    pub subject_mae: Option<f64>,
+    pub background_mae: Option<f64>,
+    /// `face.face_onset` (lower: the face is recognisable sooner); `null` when not measured,
+    /// no face in the photo, or not found in the finished painting — `face` says which.
+    pub face_onset: Option<f64>,
+    /// The face onset's table cell ([`crate::evaluation::FaceOnset::cell`]).
+    pub face: String,
 }
 
 impl Row {
@@ -57,6 +65,10 @@ impl Row {
             overdraw_max: e.robot.overdraw_max,
             final_mae: e.final_mae,
             final_ssim: e.final_ssim,
+            subject_mae: e.subject_mae,
+            background_mae: e.background_mae,
+            face_onset: e.face.face_onset,
+            face: e.face.cell(),
         }
     }
 }
@@ -77,12 +89,12 @@ fn cell(v: Option<f64>, digits: usize) -> String {
 pub fn markdown(rows: &[Row]) -> String {
     let unit = rows.first().map_or("mm", |r| r.pen_up_travel_unit);
     let mut out = format!(
-        "| order | silhouette-first | things-first | raster monotonicity | median step | p90 step | MAE area ÷ blank | things MAE area ÷ blank | pen-up travel ({unit}) | colour changes | overdraw max | final MAE | final SSIM |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
+        "| order | silhouette-first | things-first | raster monotonicity | median step | p90 step | MAE area ÷ blank | things MAE area ÷ blank | pen-up travel ({unit}) | colour changes | overdraw max | final MAE | final SSIM | subject MAE | background MAE | face onset |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
     );
     for r in rows {
         out.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
             r.order,
             cell(r.silhouette_first, 2),
             cell(r.things_first, 2),
@@ -96,6 +108,9 @@ pub fn markdown(rows: &[Row]) -> String {
             r.overdraw_max,
             cell(Some(r.final_mae), 2),
             cell(Some(r.final_ssim), 4),
+            cell(r.subject_mae, 2),
+            cell(r.background_mae, 2),
+            r.face,
         ));
     }
     out
@@ -122,6 +137,10 @@ mod tests {
             overdraw_max: 9,
             final_mae: 23.28,
             final_ssim: 0.4012,
+            subject_mae: Some(19.1),
+            background_mae: None,
+            face_onset: Some(0.33),
+            face: "0.33".into(),
         };
         let md = markdown(&[row.clone(), row]);
         let lines: Vec<&str> = md.lines().collect();
@@ -129,7 +148,7 @@ mod tests {
         assert!(lines[0].contains("pen-up travel (mm)"));
         assert_eq!(
             lines[2],
-            "| layered | 1.33 | – | 0.25 | 0.034 | 0.200 | 0.600 | – | 1234 | 7 | 9 | 23.28 | 0.4012 |"
+            "| layered | 1.33 | – | 0.25 | 0.034 | 0.200 | 0.600 | – | 1234 | 7 | 9 | 23.28 | 0.4012 | 19.10 | – | 0.33 |"
         );
     }
 }

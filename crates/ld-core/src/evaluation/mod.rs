@@ -2,13 +2,16 @@
 //! the partial canvases scored at checkpoints.
 //!
 //! One module per metric family, each with its precise definition in its doc:
-//! [`progress`] (MAE / SSIM / PSNR curves, whole canvas and things only, and their areas),
+//! [`progress`] (MAE / SSIM / PSNR curves, whole canvas and things only, and their areas;
+//! MAE inside and outside the things' masks), [`face`] (when a face detector finds the
+//! photo's face in the partial painting; the detector itself runs outside ld-core),
 //! [`silhouette`] (silhouette-first share), [`things_first`], [`locality`] (steps between
 //! consecutive strokes), [`raster`] (raster monotonicity), [`robot_cost`] (pen-up travel,
 //! colour changes, overdraw). [`replay`] draws the plan once and hands each checkpoint's
 //! canvas and coverage to the metrics; [`evaluate`] puts them together.
 
 pub mod checkpoints;
+pub mod face;
 pub mod locality;
 pub mod progress;
 pub mod raster;
@@ -27,8 +30,9 @@ use crate::render::RgbImage;
 use crate::scene::Scene;
 
 pub use checkpoints::{DEFAULT_CHECKPOINTS, strokes_at};
+pub use face::{FaceBox, FaceOnset, FaceStatus};
 pub use locality::Locality;
-pub use progress::{CurvePoint, ImageScore, ProgressCurve};
+pub use progress::{CurvePoint, ImageScore, ProgressCurve, SubjectBackground, SubjectPoint};
 pub use raster::RasterMonotonicity;
 pub use robot_cost::RobotCost;
 pub use silhouette::SilhouetteFirst;
@@ -43,6 +47,10 @@ pub const DEFAULT_EARLY_FRACTION: f64 = 0.25;
 pub const LPIPS_NOTE: &str = "LPIPS needs a pretrained network's weights, which cannot be \
 downloaded here; ldcore.eval(plan, scene, lpips=True) computes it with the models extra \
 (torch) from local weights (ldcore.lpips)";
+
+/// Why the face onset is absent from an evaluation made in ld-core alone.
+pub const FACE_NOTE: &str = "the face detector runs in the perception sidecar: ld-cli eval / \
+compare and ldcore.eval measure the face onset";
 
 /// What to measure and how.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -130,6 +138,14 @@ pub struct Evaluation {
     pub progress: ProgressCurve,
     /// The same over the things' masks only; `null` without things.
     pub progress_things: Option<ProgressCurve>,
+    /// MAE inside / outside the things' masks at each checkpoint; `null` without things.
+    pub subject_background: Option<SubjectBackground>,
+    /// The finished painting's MAE inside the things' masks; `null` without things.
+    pub subject_mae: Option<f64>,
+    /// The finished painting's MAE outside the things' masks; `null` without things.
+    pub background_mae: Option<f64>,
+    /// When a face detector finds the photo's face ([`face`]).
+    pub face: FaceOnset,
     pub silhouette_first: SilhouetteFirst,
     pub things_first: ThingsFirst,
     pub locality: Locality,
@@ -209,6 +225,8 @@ pub fn evaluate_keeping(
     let (blank_all, blank_things) = scorer.score(&blank);
     let mut curve = Vec::new();
     let mut curve_things = Vec::new();
+    let mut subject_points = Vec::new();
+    let mut final_subject = None;
     let mut silhouette_first = None;
     let mut snapshots = Vec::new();
     let mut final_score = None;
@@ -223,7 +241,20 @@ pub fn evaluate_keeping(
         let score =
             (wanted(&params.checkpoints) || c.strokes == n).then(|| scorer.score(&c.image.data));
         if let Some((all, masked)) = score {
+            let background = scorer.background_mae(&c.image.data);
+            let subject = masked.zip(background).map(|(m, b)| (m.mae, b));
+            if c.strokes == n {
+                final_subject = subject;
+            }
             for &f in here.iter().filter(|f| params.checkpoints.contains(f)) {
+                if let Some((subject_mae, background_mae)) = subject {
+                    subject_points.push(SubjectPoint {
+                        fraction: f,
+                        strokes: c.strokes,
+                        subject_mae,
+                        background_mae,
+                    });
+                }
                 curve.push(CurvePoint {
                     fraction: f,
                     strokes: c.strokes,
@@ -269,6 +300,14 @@ pub fn evaluate_keeping(
         params: params.clone(),
         progress: ProgressCurve::new(blank_all, curve),
         progress_things: blank_things.map(|b| ProgressCurve::new(b, curve_things)),
+        subject_background: final_subject.map(|(subject_mae, background_mae)| SubjectBackground {
+            points: subject_points,
+            subject_mae,
+            background_mae,
+        }),
+        subject_mae: final_subject.map(|s| s.0),
+        background_mae: final_subject.map(|s| s.1),
+        face: FaceOnset::not_measured(FACE_NOTE),
         silhouette_first,
         things_first: things_first::things_first(
             &plan.strokes,
@@ -285,6 +324,39 @@ pub fn evaluate_keeping(
         lpips_note: LPIPS_NOTE.to_string(),
     };
     Ok((evaluation, snapshots))
+}
+
+/// [`evaluate_keeping`], also handing back what a face detector is to be shown
+/// ([`face::FaceFrames`]: the photo and the partial painting after every 1 % of the strokes);
+/// the snapshots are those of `keep` only. The caller runs the detector and sets
+/// [`Evaluation::face`] from [`face::FaceFrames::onset`] (or [`FaceOnset::no_detector`]).
+pub fn evaluate_for_faces(
+    plan: &Plan,
+    scene: &Scene,
+    params: &EvalParams,
+    keep: &[f64],
+) -> Result<(Evaluation, Vec<Snapshot>, face::FaceFrames)> {
+    let counts = face::face_counts(plan.strokes.len());
+    let mut wanted: Vec<f64> = counts.iter().map(|c| c.0).collect();
+    wanted.extend_from_slice(keep);
+    let (evaluation, shots) = evaluate_keeping(plan, scene, params, &wanted)?;
+    let mut images = vec![RgbImage {
+        width_px: scene.width_px,
+        height_px: scene.height_px,
+        data: scene.image.clone(),
+    }];
+    let mut points = Vec::with_capacity(counts.len());
+    let mut kept = Vec::new();
+    for shot in shots {
+        if counts.iter().any(|c| c.0 == shot.fraction) {
+            points.push((shot.fraction, shot.strokes));
+            images.push(shot.image.clone());
+        }
+        if keep.contains(&shot.fraction) {
+            kept.push(shot);
+        }
+    }
+    Ok((evaluation, kept, face::FaceFrames { images, points }))
 }
 
 #[cfg(test)]
@@ -331,6 +403,36 @@ mod tests {
         assert_eq!(e.robot.mm_per_px, None);
         assert!(e.robot.overdraw_max >= 1);
         assert!(e.lpips.is_none());
+        // Subject and background: the finished painting's MAE inside and outside the thing.
+        let sb = e.subject_background.as_ref().unwrap();
+        assert_eq!(sb.points.len(), 6);
+        assert_eq!(Some(sb.subject_mae), e.subject_mae);
+        assert_eq!(sb.subject_mae, things.points[5].score.mae);
+        let thing = scene.thing_ids();
+        let outside: Vec<bool> = scene
+            .panoptic
+            .iter()
+            .map(|id| !thing.contains(id))
+            .collect();
+        let (mut sum, mut count) = (0u64, 0u64);
+        for ((p, q), &o) in painting
+            .image
+            .data
+            .chunks(3)
+            .zip(scene.image.chunks(3))
+            .zip(&outside)
+        {
+            if o {
+                sum += p
+                    .iter()
+                    .zip(q)
+                    .map(|(a, b)| u64::from(a.abs_diff(*b)))
+                    .sum::<u64>();
+                count += 3;
+            }
+        }
+        assert!((e.background_mae.unwrap() - sum as f64 / count as f64).abs() < 1e-9);
+        assert_eq!(e.face.status, FaceStatus::NotMeasured);
         let json = serde_json::to_value(&e).unwrap();
         assert!(json["progress"]["points"][0]["mae"].is_number());
         assert!(json["lpips"].is_null());
@@ -372,5 +474,18 @@ mod tests {
             shots.iter().map(|s| s.strokes).collect::<Vec<_>>(),
             vec![5, 50]
         );
+        let (e, shots, frames) =
+            evaluate_for_faces(&plan, &scene, &EvalParams::default(), &[0.1]).unwrap();
+        assert_eq!(shots.iter().map(|s| s.strokes).collect::<Vec<_>>(), vec![5]);
+        assert_eq!(frames.images.len(), 101);
+        assert_eq!(frames.images[0].data, scene.image);
+        assert_eq!(frames.points[0], (0.01, 1));
+        assert_eq!(frames.points[99], (1.0, 50));
+        assert_eq!(frames.points[49], (0.5, 25));
+        // The finished painting is the last frame.
+        let (_, last) = evaluate_keeping(&plan, &scene, &EvalParams::default(), &[1.0]).unwrap();
+        assert_eq!(frames.images[100].data, last[0].image.data);
+        assert_eq!(e.face.status, FaceStatus::NotMeasured);
+        assert!(frames.onset(&[Vec::new()]).is_err());
     }
 }

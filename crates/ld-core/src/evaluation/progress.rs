@@ -6,6 +6,10 @@
 //! The curve starts at the blank (white) canvas, fraction 0; the area is the trapezoid rule
 //! over (fraction, value) from there to the last checkpoint. Over a mask, MAE and PSNR are
 //! taken over the mask's pixels, SSIM is the mean of the SSIM windows centred on them.
+//!
+//! [`SubjectBackground`] is the MAE inside the things' masks (the subject) and outside them
+//! (the background) at each checkpoint: whether the subject is painted at least as
+//! faithfully as its background.
 
 use serde::Serialize;
 
@@ -53,6 +57,27 @@ pub struct ProgressCurve {
     pub mae_area_over_blank: f64,
 }
 
+/// MAE inside and outside the things' masks after some strokes.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SubjectPoint {
+    pub fraction: f64,
+    pub strokes: usize,
+    pub subject_mae: f64,
+    /// `null` when the things cover the whole canvas.
+    pub background_mae: f64,
+}
+
+/// The subject / background MAE curve and its finished painting's figures.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SubjectBackground {
+    /// One point per checkpoint, in drawing order.
+    pub points: Vec<SubjectPoint>,
+    /// The finished painting's MAE inside the things' masks.
+    pub subject_mae: f64,
+    /// The finished painting's MAE outside them.
+    pub background_mae: f64,
+}
+
 /// Scores canvases against the photo, over the whole canvas and over an optional mask.
 #[derive(Debug)]
 pub struct Scorer<'a> {
@@ -62,10 +87,11 @@ pub struct Scorer<'a> {
     mask: Option<&'a [bool]>,
 }
 
-fn masked_mae_mse(a: &[u8], b: &[u8], mask: &[bool]) -> (f64, f64) {
+/// MAE and MSE over the pixels whose mask flag is `inside`; NaN when there are none.
+fn masked_mae_mse(a: &[u8], b: &[u8], mask: &[bool], inside: bool) -> (f64, f64) {
     let (mut abs, mut sq, mut n) = (0u64, 0u64, 0u64);
     for ((pa, pb), &m) in a.chunks_exact(3).zip(b.chunks_exact(3)).zip(mask) {
-        if m {
+        if m == inside {
             for (x, y) in pa.iter().zip(pb) {
                 let d = u64::from(x.abs_diff(*y));
                 abs += d;
@@ -106,7 +132,7 @@ impl<'a> Scorer<'a> {
             psnr: psnr(canvas, self.photo),
         };
         let masked = self.mask.map(|mask| {
-            let (m_abs, m_sq) = masked_mae_mse(canvas, self.photo, mask);
+            let (m_abs, m_sq) = masked_mae_mse(canvas, self.photo, mask, true);
             ImageScore {
                 mae: m_abs,
                 ssim: map
@@ -120,6 +146,15 @@ impl<'a> Scorer<'a> {
             }
         });
         (all, masked)
+    }
+}
+
+impl Scorer<'_> {
+    /// The canvas's MAE outside the mask (`None` without a mask; NaN when the mask covers
+    /// everything).
+    pub fn background_mae(&self, canvas: &[u8]) -> Option<f64> {
+        self.mask
+            .map(|mask| masked_mae_mse(canvas, self.photo, mask, false).0)
     }
 }
 
@@ -188,6 +223,8 @@ mod tests {
         }
         let (all, masked) = scorer.score(&off);
         assert!(all.mae > 0.0 && all.mae < masked.unwrap().mae);
+        assert_eq!(scorer.background_mae(&off), Some(0.0));
+        assert_eq!(Scorer::new(&photo, 16, 12, None).background_mae(&off), None);
 
         let s = |mae| ImageScore {
             mae,
