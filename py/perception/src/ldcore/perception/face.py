@@ -34,7 +34,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from . import registry
+from . import ops, registry
 from .errors import BackendUnavailableError, BadInputError
 
 INPUT_SIZE = 128
@@ -64,18 +64,7 @@ def model_path(models_dir: str | None = None) -> Path:
 
 @lru_cache(maxsize=4)
 def _load_net(path: str) -> Any:
-    if not hasattr(cv2, "dnn") or not hasattr(cv2.dnn, "readNetFromTFLite"):
-        raise BackendUnavailableError(
-            f"this OpenCV ({cv2.__version__}) has no cv2.dnn.readNetFromTFLite; "
-            "pip install 'opencv-python-headless>=4.9'"
-        )
-    try:
-        return cv2.dnn.readNetFromTFLite(path)
-    except cv2.error as exc:
-        msg = str(exc).strip().splitlines()[-1] if str(exc).strip() else repr(exc)
-        raise BackendUnavailableError(
-            f"OpenCV cannot load the face model {path}: {msg}; re-run `{registry.FACE_FETCH}`"
-        ) from exc
+    return ops.load_tflite(path, "face")
 
 
 @lru_cache(maxsize=1)

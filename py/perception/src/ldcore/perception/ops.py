@@ -9,6 +9,8 @@ against SciPy's and scikit-image's own results (``py/tests/test_perception_ops.p
 
 from __future__ import annotations
 
+from typing import Any
+
 import cv2
 import numpy as np
 
@@ -20,6 +22,25 @@ CONTRIB_MISSING = (
     "opencv-python-headless opencv-contrib-python-headless, then "
     "pip install opencv-contrib-python-headless"
 )
+
+
+def load_tflite(path: str, what: str) -> Any:
+    """``cv2.dnn.readNetFromTFLite(path)``; a missing cv2.dnn or a file OpenCV cannot load is
+    a :class:`BackendUnavailableError` naming ``models fetch {what}``."""
+    if not hasattr(cv2, "dnn") or not hasattr(cv2.dnn, "readNetFromTFLite"):
+        raise BackendUnavailableError(
+            f"this OpenCV ({cv2.__version__}) has no cv2.dnn.readNetFromTFLite; "
+            "pip install 'opencv-python-headless>=4.9'"
+        )
+    try:
+        return cv2.dnn.readNetFromTFLite(path)
+    except cv2.error as exc:
+        msg = str(exc).strip().splitlines()[-1] if str(exc).strip() else repr(exc)
+        raise BackendUnavailableError(
+            f"OpenCV cannot load the {what} model {path}: {msg}; "
+            f"re-run `python -m ldcore.perception models fetch {what}`"
+        ) from exc
+
 
 # SLIC: the iteration count and the connectivity rule of scikit-image's defaults
 # (``max_num_iter=10``, segments under half the mean size merged into a neighbour).

@@ -21,7 +21,6 @@ import numpy as np
 from . import ops
 from .classic import ClassicParams, classic_segment
 from .coco import PERSON_CATEGORY_ID
-from .errors import BackendUnavailableError
 from .results import Segmentation, SegmentInfo, fill_from_nearest
 
 INPUT_SIZE = 256
@@ -29,19 +28,7 @@ INPUT_SIZE = 256
 
 @lru_cache(maxsize=4)
 def _load_net(path: str) -> Any:
-    if not hasattr(cv2, "dnn") or not hasattr(cv2.dnn, "readNetFromTFLite"):
-        raise BackendUnavailableError(
-            f"this OpenCV ({cv2.__version__}) has no cv2.dnn.readNetFromTFLite; "
-            "pip install 'opencv-python-headless>=4.9'"
-        )
-    try:
-        return cv2.dnn.readNetFromTFLite(path)
-    except cv2.error as exc:
-        msg = str(exc).strip().splitlines()[-1] if str(exc).strip() else repr(exc)
-        raise BackendUnavailableError(
-            f"OpenCV cannot load the person model {path}: {msg}; "
-            "re-run `python -m ldcore.perception models fetch person`"
-        ) from exc
+    return ops.load_tflite(path, "person")
 
 
 def person_probability(rgb: np.ndarray, model_path: str | Path) -> np.ndarray:
