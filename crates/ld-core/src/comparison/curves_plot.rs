@@ -34,6 +34,8 @@ const RIGHT: f32 = 24.0;
 const TOP: f32 = 40.0;
 const BOTTOM: f32 = 48.0;
 const LEGEND_ROW: f32 = 20.0;
+/// Legend entries per row (two leave room for "layered+tour (face 0.05)").
+const LEGEND_COLUMNS: usize = 2;
 
 fn rgb(c: [u8; 3]) -> Color {
     Color::from_rgba8(c[0], c[1], c[2], 255)
@@ -248,7 +250,7 @@ pub type Series<'a> = (&'a str, &'a ProgressCurve, Option<f64>);
 /// The picture of the progress curves of `series`, in series order, with the face onsets
 /// marked.
 pub fn progress_plot(series: &[Series<'_>]) -> Result<RgbImage> {
-    let legend_rows = series.len().div_ceil(3).max(1) as f32;
+    let legend_rows = series.len().div_ceil(LEGEND_COLUMNS).max(1) as f32;
     let width = 2.0 * (LEFT + PANEL_W + RIGHT);
     let height = TOP + PANEL_H + BOTTOM + 12.0 + legend_rows * LEGEND_ROW + 8.0;
     let mut pixmap = Pixmap::new(width as u32, height as u32)
@@ -275,13 +277,13 @@ pub fn progress_plot(series: &[Series<'_>]) -> Result<RgbImage> {
     );
     let ink = Color::from_rgba8(40, 40, 40, 255);
     let legend_y = TOP + PANEL_H + BOTTOM + 12.0;
-    let column_w = width / 3.0;
+    let column_w = width / LEGEND_COLUMNS as f32;
     for (k, (label, _, onset)) in series.iter().enumerate() {
         let label = match onset {
             Some(f) => format!("{label} (face {f:.2})"),
             None => (*label).to_string(),
         };
-        let (col, row) = ((k % 3) as f32, (k / 3) as f32);
+        let (col, row) = ((k % LEGEND_COLUMNS) as f32, (k / LEGEND_COLUMNS) as f32);
         let x = 24.0 + col * column_w;
         let y = legend_y + row * LEGEND_ROW;
         let color = rgb(SERIES_COLORS[k % SERIES_COLORS.len()]);

@@ -277,11 +277,12 @@ mod tests {
         let face = b(0.0, 0.0, 10.0, 10.0);
         let near = Some(b(1.0, 0.0, 11.0, 10.0)); // IoU 0.82
         // Just over the threshold: 10 x 10 against a box shifted by 5.3 px: IoU ≈ 0.307.
-        let edge = Some(b(5.3, 0.0, 15.3, 10.0));
+        let edge_box = b(5.3, 0.0, 15.3, 10.0);
         // Just under: shifted by 5.5 px: IoU ≈ 0.29.
-        let off = Some(b(5.5, 0.0, 15.5, 10.0));
-        assert!(edge.unwrap().iou(&face) >= FACE_IOU_MIN);
-        assert!(off.unwrap().iou(&face) < FACE_IOU_MIN);
+        let off_box = b(5.5, 0.0, 15.5, 10.0);
+        assert!(edge_box.iou(&face) >= FACE_IOU_MIN);
+        assert!(off_box.iou(&face) < FACE_IOU_MIN);
+        let (edge, off) = (Some(edge_box), Some(off_box));
         // Found, lost, found again at 60 % and from then on: the onset is 60 %.
         let e = FaceOnset::measure(
             &[face],
