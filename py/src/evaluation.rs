@@ -94,6 +94,9 @@ fn eval<'py>(
     to_py(py, &evaluation)
 }
 
+/// A face as `ldcore.face.boxes` gives it: x0, y0, x1, y1 (px), score.
+type DetectedBox = (f64, f64, f64, f64, f64);
+
 /// The face onset of `frames` with `ldcore.face.boxes` (the detector in this process).
 fn face_onset(
     py: Python<'_>,
@@ -112,7 +115,7 @@ fn face_onset(
     if let Ok(why) = found.extract::<String>() {
         return Ok(FaceOnset::no_detector(why));
     }
-    let lists: Vec<Vec<(f64, f64, f64, f64, f64)>> = found.extract()?;
+    let lists: Vec<Vec<DetectedBox>> = found.extract()?;
     let boxes: Vec<Vec<FaceBox>> = lists
         .into_iter()
         .map(|l| {
