@@ -23,7 +23,8 @@ use ld_core::plotter::{Motion, PaperFit, estimate, parse_size};
 use ld_core::strokes::StrokeMethod;
 use ld_core::svg::{SvgLayers, plan_to_svg};
 use ld_core::{
-    CellOrder, ColorSpace, CoreError, Order, Painting, PlanParams, Scene, Stage, plan_scene,
+    CellOrder, ColorSpace, CoreError, Order, Painting, PaletteWeights, PlanParams, Scene, Stage,
+    plan_scene,
 };
 
 use crate::batch::{InputKind, Summary, fmt, list_inputs, output_folder, run_jobs};
@@ -133,6 +134,11 @@ pub struct ParamArgs {
     /// Colour space for the palette and colour snapping.
     #[arg(long, default_value_t = PlanParams::default().color_space)]
     pub color_space: ColorSpace,
+    /// What the palette (k-means, its refits, the choice of --pens) weighs each pixel by:
+    /// subject (the things' pixels more, the more where colourful or on an edge) or plain
+    /// (the paper's k-means, every pixel the same).
+    #[arg(long, default_value_t = PlanParams::default().palette_weights)]
+    pub palette_weights: PaletteWeights,
     /// Stroke width in px (the paper's is 6).
     #[arg(long)]
     pub width_px: Option<f32>,

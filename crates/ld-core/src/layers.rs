@@ -309,9 +309,15 @@ impl<'a> Layers<'a> {
     /// Where each palette colour shows: every stroke's visible share of each pixel (its
     /// coverage times what the strokes above leave of it). `palette_index[pos]` is stroke
     /// `pos`'s palette colour (`None` for a free colour).
-    pub(crate) fn visibility(&self, palette_index: &[Option<usize>], k: usize) -> Visibility {
+    pub(crate) fn visibility(
+        &self,
+        palette_index: &[Option<usize>],
+        k: usize,
+        weights: Option<&[f32]>,
+    ) -> Visibility {
         let mut v = Visibility::new(k);
         for i in 0..self.stacks.heads.len() {
+            let weight = weights.map_or(1, |w| Visibility::weight_units(w.get(i).copied()));
             let ph = [
                 self.photo[i * 3],
                 self.photo[i * 3 + 1],
@@ -321,7 +327,7 @@ impl<'a> Layers<'a> {
             for &e in self.stacks.get(i).iter().rev() {
                 let share = u32::from(cov_of(e)) * left / 255;
                 if let Some(c) = palette_index[pos_of(e) as usize] {
-                    v.add(c, ph, share);
+                    v.add(c, ph, u64::from(share) * weight);
                 }
                 left -= share;
                 if left == 0 {

@@ -60,6 +60,7 @@ pub mod evaluation;
 pub mod footprint;
 pub mod frames;
 pub mod gcode;
+pub mod importance;
 mod layers;
 pub mod limits;
 mod mcap_fields;
@@ -95,7 +96,7 @@ pub mod wall_clock;
 
 pub use error::{CoreError, Result};
 pub use limits::Limits;
-pub use params::{CellOrder, ColorSpace, Order};
+pub use params::{CellOrder, ColorSpace, Order, PaletteWeights};
 pub use plan::{Plan, PlanMeta, PlanParams, Stroke};
 pub use planner::{Painting, Stage, plan_scene};
 pub use scene::{SCENE_KEYS, Scene, SceneArrays, SceneKey, Segment};

@@ -1,5 +1,8 @@
 //! Step 1 of the method: the palette. k-means (k-means++ initialisation, seeded) over the
 //! image's colours in RGB (the paper's choice) or CIELAB; every stroke colour snaps to it.
+//! The pixels may be weighted ([`crate::importance`]): a weighted sample counts in the
+//! cluster means and in the k-means++ draws by its weight; without weights every pixel
+//! counts once, the paper's plain k-means.
 //!
 //! A palette of the user's pens ([`Palette::of_pens`], chosen by [`crate::pen_choice`]) also
 //! knows at which widths each colour is a pen: a stroke of a width takes only the colours
@@ -101,8 +104,15 @@ impl Palette {
         })
     }
 
-    /// k-means over the pixels of an RGB image (3 bytes a pixel).
-    pub fn kmeans(rgb: &[u8], k: usize, space: ColorSpace, seed: u64) -> Result<Self> {
+    /// k-means over the pixels of an RGB image (3 bytes a pixel), each pixel counted by its
+    /// weight in `weights` (one a pixel; `None`: every pixel once, the paper's k-means).
+    pub fn kmeans(
+        rgb: &[u8],
+        weights: Option<&[f32]>,
+        k: usize,
+        space: ColorSpace,
+        seed: u64,
+    ) -> Result<Self> {
         check_palette_size(k)?;
         let n = rgb.len() / 3;
         if n == 0 {
@@ -126,9 +136,13 @@ impl Palette {
             .chunks_exact(3)
             .map(|p| [p[0], p[1], p[2]])
             .collect();
+        let sample_weight: Vec<f64> = (0..n)
+            .step_by(stride)
+            .map(|i| weights.map_or(1.0, |w| pixel_weight(w, i)))
+            .collect();
 
         let mut rng = Rng::new(seed, 0x7061_6c65);
-        let mut centers = kmeans_pp(&points, k, &mut rng);
+        let mut centers = kmeans_pp(&points, &sample_weight, k, &mut rng);
         let mut assign = vec![0usize; points.len()];
         for _ in 0..MAX_ITERATIONS {
             let mut changed = false;
@@ -140,12 +154,12 @@ impl Palette {
                 }
             }
             let mut sums = vec![[0f64; 4]; centers.len()];
-            for (a, p) in assign.iter().zip(&points) {
+            for ((a, p), w) in assign.iter().zip(&points).zip(&sample_weight) {
                 let s = &mut sums[*a];
-                s[0] += f64::from(p[0]);
-                s[1] += f64::from(p[1]);
-                s[2] += f64::from(p[2]);
-                s[3] += 1.0;
+                s[0] += w * f64::from(p[0]);
+                s[1] += w * f64::from(p[1]);
+                s[2] += w * f64::from(p[2]);
+                s[3] += w;
             }
             for (c, s) in centers.iter_mut().zip(&sums) {
                 if s[3] > 0.0 {
@@ -162,12 +176,12 @@ impl Palette {
         }
         // The palette colour of a cluster is the mean RGB of its members (no inverse transform).
         let mut sums = vec![[0f64; 4]; centers.len()];
-        for (a, c) in assign.iter().zip(&sample_rgb) {
+        for ((a, c), w) in assign.iter().zip(&sample_rgb).zip(&sample_weight) {
             let s = &mut sums[*a];
             for i in 0..3 {
-                s[i] += f64::from(c[i]);
+                s[i] += w * f64::from(c[i]);
             }
-            s[3] += 1.0;
+            s[3] += w;
         }
         let mut colors: Vec<[u8; 3]> = sums
             .iter()
@@ -316,7 +330,7 @@ fn light_to_dark(colors: &mut Vec<[u8; 3]>) {
 /// photo's values under it, weighted by how much of the colour shows there.
 #[derive(Debug, Clone)]
 pub struct Visibility {
-    hist: Vec<[[u32; 256]; 3]>,
+    hist: Vec<[[u64; 256]; 3]>,
 }
 
 impl Visibility {
@@ -327,8 +341,19 @@ impl Visibility {
         }
     }
 
+    /// Steps a pixel's importance weight ([`crate::importance`]) counts in, per unit of weight.
+    pub const WEIGHT_STEPS: f32 = 16.0;
+
+    /// A pixel's importance weight as a whole number of [`Self::WEIGHT_STEPS`] (0 for a
+    /// missing weight or one that is not a positive number).
+    pub fn weight_units(weight: Option<f32>) -> u64 {
+        weight
+            .filter(|w| w.is_finite() && *w > 0.0)
+            .map_or(0, |w| (w * Self::WEIGHT_STEPS).round() as u64)
+    }
+
     /// Palette colour `color` shows with `weight` over a pixel where the photo is `photo`.
-    pub fn add(&mut self, color: usize, photo: [u8; 3], weight: u32) {
+    pub fn add(&mut self, color: usize, photo: [u8; 3], weight: u64) {
         if let Some(h) = self.hist.get_mut(color) {
             for c in 0..3 {
                 h[c][usize::from(photo[c])] += weight;
@@ -345,13 +370,13 @@ impl Visibility {
         let Some(pens) = &palette.pens else {
             return vec![None; self.hist.len()];
         };
-        let error = |h: &[[u32; 256]; 3], c: [u8; 3]| -> u64 {
+        let error = |h: &[[u64; 256]; 3], c: [u8; 3]| -> u64 {
             (0..3)
                 .map(|ch| {
                     h[ch]
                         .iter()
                         .enumerate()
-                        .map(|(v, &n)| u64::from(n) * u64::from((v as u8).abs_diff(c[ch])))
+                        .map(|(v, &n)| n * u64::from((v as u8).abs_diff(c[ch])))
                         .sum::<u64>()
                 })
                 .sum()
@@ -393,13 +418,13 @@ impl Visibility {
         self.hist
             .iter()
             .map(|h| {
-                let total: u64 = h[0].iter().map(|&v| u64::from(v)).sum();
+                let total: u64 = h[0].iter().sum();
                 (total > 0).then(|| {
-                    let median = |ch: &[u32; 256]| {
+                    let median = |ch: &[u64; 256]| {
                         let mut acc = 0u64;
                         ch.iter()
                             .position(|&v| {
-                                acc += u64::from(v);
+                                acc += v;
                                 2 * acc >= total
                             })
                             .unwrap_or(255) as u8
@@ -432,34 +457,60 @@ fn nearest(centers: &[[f32; 3]], p: [f32; 3]) -> usize {
     best.1
 }
 
-/// k-means++: the first centre uniformly, each next one with probability ∝ squared distance.
-fn kmeans_pp(points: &[[f32; 3]], k: usize, rng: &mut Rng) -> Vec<[f32; 3]> {
-    let mut centers = vec![points[rng.below(points.len())]];
+/// The weight of pixel `i`: its entry of `weights`, 0 where it has none or a weight that is
+/// not a positive number.
+fn pixel_weight(weights: &[f32], i: usize) -> f64 {
+    weights
+        .get(i)
+        .copied()
+        .filter(|w| w.is_finite() && *w > 0.0)
+        .map_or(0.0, f64::from)
+}
+
+/// k-means++ over weighted points: the first centre uniformly when every weight is 1 (the
+/// paper's k-means), else with probability ∝ weight; each next one with probability ∝
+/// weight × squared distance to the nearest centre.
+fn kmeans_pp(points: &[[f32; 3]], weights: &[f64], k: usize, rng: &mut Rng) -> Vec<[f32; 3]> {
+    let first = if weights.iter().all(|&w| w == 1.0) {
+        rng.below(points.len())
+    } else {
+        draw(weights, rng).unwrap_or(0)
+    };
+    let mut centers = vec![points[first]];
     let mut d2: Vec<f64> = points
         .iter()
-        .map(|p| f64::from(dist2(*p, centers[0])))
+        .zip(weights)
+        .map(|(p, w)| w * f64::from(dist2(*p, centers[0])))
         .collect();
     while centers.len() < k {
-        let total: f64 = d2.iter().sum();
-        if total <= 0.0 {
+        let Some(pick) = draw(&d2, rng) else {
             break; // fewer distinct colours than k
-        }
-        let mut target = rng.unit_f64() * total;
-        let mut pick = points.len() - 1;
-        for (i, d) in d2.iter().enumerate() {
-            if target < *d {
-                pick = i;
-                break;
-            }
-            target -= d;
-        }
+        };
         let c = points[pick];
         centers.push(c);
-        for (d, p) in d2.iter_mut().zip(points) {
-            *d = d.min(f64::from(dist2(*p, c)));
+        for ((d, p), w) in d2.iter_mut().zip(points).zip(weights) {
+            *d = d.min(w * f64::from(dist2(*p, c)));
         }
     }
     centers
+}
+
+/// An index drawn with probability ∝ its mass, or `None` when the masses sum to 0.
+fn draw(mass: &[f64], rng: &mut Rng) -> Option<usize> {
+    let total: f64 = mass.iter().sum();
+    if total <= 0.0 {
+        return None;
+    }
+    let mut target = rng.unit_f64() * total;
+    let mut pick = mass.len() - 1;
+    for (i, d) in mass.iter().enumerate() {
+        if target < *d {
+            pick = i;
+            break;
+        }
+        target -= d;
+    }
+    Some(pick)
 }
 
 #[cfg(test)]
@@ -482,25 +533,25 @@ mod tests {
     fn palette_has_k_colours_and_finds_the_clusters() {
         let mut img = two_tone(3000);
         img.extend((0..1000).flat_map(|_| [20u8, 220, 30]));
-        let p = Palette::kmeans(&img, 3, ColorSpace::Rgb, 1).unwrap();
+        let p = Palette::kmeans(&img, None, 3, ColorSpace::Rgb, 1).unwrap();
         assert_eq!(p.len(), 3);
         for c in [[250, 10, 10], [10, 10, 240], [20, 220, 30]] {
             assert!(p.colors.contains(&c), "{:?} missing from {:?}", c, p.colors);
         }
-        let lab = Palette::kmeans(&img, 3, ColorSpace::Lab, 1).unwrap();
+        let lab = Palette::kmeans(&img, None, 3, ColorSpace::Lab, 1).unwrap();
         assert_eq!(lab.len(), 3);
     }
 
     #[test]
     fn fewer_distinct_colours_than_k_gives_a_smaller_palette() {
-        let p = Palette::kmeans(&two_tone(100), 8, ColorSpace::Rgb, 3).unwrap();
+        let p = Palette::kmeans(&two_tone(100), None, 8, ColorSpace::Rgb, 3).unwrap();
         assert_eq!(p.len(), 2);
     }
 
     #[test]
     fn k_out_of_range_is_an_error() {
-        assert!(Palette::kmeans(&two_tone(10), 0, ColorSpace::Rgb, 0).is_err());
-        assert!(Palette::kmeans(&two_tone(10), 257, ColorSpace::Rgb, 0).is_err());
+        assert!(Palette::kmeans(&two_tone(10), None, 0, ColorSpace::Rgb, 0).is_err());
+        assert!(Palette::kmeans(&two_tone(10), None, 257, ColorSpace::Rgb, 0).is_err());
     }
 
     #[test]
@@ -508,8 +559,8 @@ mod tests {
         let img: Vec<u8> = (0..5000u32)
             .flat_map(|i| [(i * 7 % 256) as u8, (i * 13 % 256) as u8, (i % 256) as u8])
             .collect();
-        let a = Palette::kmeans(&img, 6, ColorSpace::Rgb, 42).unwrap();
-        let b = Palette::kmeans(&img, 6, ColorSpace::Rgb, 42).unwrap();
+        let a = Palette::kmeans(&img, None, 6, ColorSpace::Rgb, 42).unwrap();
+        let b = Palette::kmeans(&img, None, 6, ColorSpace::Rgb, 42).unwrap();
         assert_eq!(a, b);
         let light_first: Vec<f32> = a.colors.iter().map(|c| rgb_to_lab(*c)[0]).collect();
         assert!(light_first.windows(2).all(|w| w[0] >= w[1]));
@@ -521,7 +572,7 @@ mod tests {
     #[test]
     fn exactly_k_colours_even_from_an_image_with_fewer() {
         let img = two_tone(300);
-        let p = Palette::kmeans(&img, 6, ColorSpace::Rgb, 1)
+        let p = Palette::kmeans(&img, None, 6, ColorSpace::Rgb, 1)
             .unwrap()
             .with_exactly(6, &img);
         assert_eq!(p.len(), 6);
@@ -534,13 +585,13 @@ mod tests {
         // A photo's own colours come first: a third colour of the image joins before greys.
         let mut three = two_tone(300);
         three.extend([0u8, 200, 0].repeat(5));
-        let p = Palette::kmeans(&three, 2, ColorSpace::Rgb, 1)
+        let p = Palette::kmeans(&three, None, 2, ColorSpace::Rgb, 1)
             .unwrap()
             .with_exactly(3, &three);
         assert_eq!(p.len(), 3);
         assert!(p.colors.contains(&[0, 200, 0]), "{:?}", p.colors);
         // Enough colours already: unchanged.
-        let q = Palette::kmeans(&three, 3, ColorSpace::Rgb, 1).unwrap();
+        let q = Palette::kmeans(&three, None, 3, ColorSpace::Rgb, 1).unwrap();
         assert_eq!(q.clone().with_exactly(3, &three), q);
     }
 

@@ -1,5 +1,5 @@
 //! The values a plan's parameters and meta hold: the choices of the planner (drawing order,
-//! colour space, cell order, stroke method), the rules of their ranges that belong to one
+//! colour space, palette weights, cell order, stroke method), the rules of their ranges that belong to one
 //! value (palette size, pen width, overdraw cap), the defaults of the depth frames, and the
 //! summaries fitting, refinement and the overdraw cap record in the plan.
 //!
@@ -78,6 +78,43 @@ impl ColorSpace {
 }
 
 crate::named::named_enum!(ColorSpace, "colour space");
+
+/// What the palette's k-means (and its refits, and the choice of pens) weighs each pixel by.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum PaletteWeights {
+    /// The paper's plain k-means: every pixel weighs the same.
+    Plain,
+    /// The subject first: the things' pixels weigh more, the more so where they are colourful
+    /// or on an edge ([`crate::importance`]).
+    #[default]
+    Subject,
+}
+
+impl PaletteWeights {
+    /// Both, for help texts and the bindings.
+    pub const ALL: [PaletteWeights; 2] = [PaletteWeights::Plain, PaletteWeights::Subject];
+
+    /// The name as the CLI and the plan spell it.
+    pub fn name(self) -> &'static str {
+        match self {
+            PaletteWeights::Plain => "plain",
+            PaletteWeights::Subject => "subject",
+        }
+    }
+
+    /// What a plan that records no palette weights was planned with (plans of plain k-means
+    /// leave the key out).
+    pub fn unrecorded() -> Self {
+        PaletteWeights::Plain
+    }
+
+    /// `true` for [`PaletteWeights::Plain`] (serde's `skip_serializing_if`).
+    pub fn is_plain(&self) -> bool {
+        *self == PaletteWeights::Plain
+    }
+}
+
+crate::named::named_enum!(PaletteWeights, "palette weights");
 
 /// Most colours a palette may have (k).
 pub const MAX_COLORS: usize = 256;

@@ -393,6 +393,24 @@ mod tests {
     }
 
     #[test]
+    fn the_subject_weights_prefer_the_subjects_pen() {
+        // A small red thing on a large background of two greys: two pens of the two greys
+        // and the red.
+        let scene = crate::importance::tests::red_on_grey(40, 4);
+        let drawer = [[110, 110, 110], [150, 150, 150], [220, 30, 30]]
+            .map(pen)
+            .to_vec();
+        let w = crate::importance::subject_weights(&scene);
+        let pick = |w: Option<&[f32]>| {
+            let mut p = choose_pens(&scene.image, w, &drawer, Some(2), ColorSpace::Rgb, [255; 3]);
+            p.sort_unstable();
+            p
+        };
+        assert_eq!(pick(None), vec![0, 1], "every pixel the same: the greys");
+        assert!(pick(Some(&w)).contains(&2), "the subject first: the red");
+    }
+
+    #[test]
     fn swaps_undo_a_greedy_first_choice() {
         // Greedy takes the grey between the two clusters first; with two pens the two cluster
         // colours are better, and the swap finds them.

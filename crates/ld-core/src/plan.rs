@@ -10,8 +10,8 @@ use serde::{Deserialize, Serialize};
 use crate::error::CoreError;
 use crate::params::{
     CellOrder, ColorSpace, DEFAULT_DEPTH_BINS, DEFAULT_GRID, DEFAULT_PAPER_MM, FirstPaintSummary,
-    MAX_OVERDRAW_CAP, MAX_PLAN_STROKES, Order, OverdrawCap, Pen, RefineSummary, StrokeMethod,
-    check_palette_size, check_paper_mm, positive_width,
+    MAX_OVERDRAW_CAP, MAX_PLAN_STROKES, Order, OverdrawCap, PaletteWeights, Pen, RefineSummary,
+    StrokeMethod, check_palette_size, check_paper_mm, positive_width,
 };
 use crate::pen_file::{PenFile, WHITE_PAPER};
 
@@ -82,6 +82,14 @@ pub struct PlanParams {
     pub order: Order,
     /// Space for k-means and colour snapping.
     pub color_space: ColorSpace,
+    /// What the palette's k-means, its refits and the pen choice weigh each pixel by: the
+    /// subject first (default) or the paper's `plain` k-means. Left out of the plan when
+    /// plain: a plan without it was planned plain.
+    #[serde(
+        default = "PaletteWeights::unrecorded",
+        skip_serializing_if = "PaletteWeights::is_plain"
+    )]
+    pub palette_weights: PaletteWeights,
     /// Stroke width in px: the one pen's, or the finest of a pen set (`widths_px`).
     pub width_px: f32,
     /// A pen set, broad to fine (two widths or more, the finest `width_px`; set it with
@@ -164,6 +172,7 @@ impl Default for PlanParams {
             seed: 0,
             order: Order::Layered,
             color_space: ColorSpace::Rgb,
+            palette_weights: PaletteWeights::default(),
             width_px: 6.0,
             widths_px: None,
             min_length_px: 8.0,
@@ -659,15 +668,16 @@ mod tests {
         let p: PlanParams =
             serde_json::from_str(r#"{"n": 50, "order": "coarse-to-fine", "color_space": "lab"}"#)
                 .unwrap();
-        // A field not given takes its default, but a missing cell order reads as the raster
-        // and a missing stroke method as the plain strokes: what a plan that records neither
-        // is drawn with.
+        // A field not given takes its default, but a missing cell order reads as the raster,
+        // a missing stroke method as the plain strokes and missing palette weights as plain
+        // k-means: what a plan that records none of them is drawn with.
         assert_eq!(
             p,
             with(|p| {
                 p.n = 50;
                 p.order = Order::CoarseToFine;
                 p.color_space = ColorSpace::Lab;
+                p.palette_weights = PaletteWeights::Plain;
                 p.cell_order = CellOrder::Raster;
                 p.stroke_method = StrokeMethod::Plain;
             })

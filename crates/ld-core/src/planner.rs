@@ -16,6 +16,7 @@ use crate::color::image_to_lab;
 use crate::error::Result;
 use crate::footprint::Footprint;
 use crate::frames::{DepthHistogram, Frame, compute_frames};
+use crate::importance::palette_weights;
 use crate::orders::{StrokeKey, permutation};
 use crate::overdraw::cap_overdraw;
 use crate::painter::{self, Fitter, FrameRules, Painter, SeedPlace};
@@ -166,7 +167,13 @@ pub fn plan_scene(
         let ordered = order_stage(params, &grown.keys, canvas, layered);
         progress(Stage::Render, 0, 1);
         let mut strokes = ordered.strokes;
-        let refined = refine_stage(&mut grown, &ordered.perm, scene, params, &mut strokes);
+        let refined = refine_stage(
+            &mut grown,
+            &ordered.perm,
+            (scene, photo.weights.as_deref()),
+            params,
+            &mut strokes,
+        );
         let capped = overdraw_stage(params, canvas, strokes);
         let rendered = render_stage(params.paper_rgb(), canvas, &capped.strokes)?;
         Finished {
@@ -212,11 +219,16 @@ struct PhotoStage {
     reference: Reference,
     /// The user's pens at the plan's scale, in file order (plans drawn with them).
     drawer: Option<Vec<DrawerPen>>,
+    /// The pixels' importance for the palette, its refits and the pen choice (`None`: the
+    /// paper's plain k-means, every pixel the same).
+    weights: Option<Vec<f32>>,
 }
 
 /// The palette and the blurred reference. The palette is k-means (fitted strokes get exactly
-/// k pens, plain ones keep the paper's palette), or the user's pens chosen for the photo.
+/// k pens, plain ones keep the paper's palette), or the user's pens chosen for the photo,
+/// each pixel weighted by its importance ([`palette_weights`]).
 fn palette_stage(scene: &Scene, params: &PlanParams) -> Result<PhotoStage> {
+    let weights = palette_weights(scene, params.palette_weights);
     let reference = || {
         Reference::new(
             &scene.image,
@@ -229,11 +241,9 @@ fn palette_stage(scene: &Scene, params: &PlanParams) -> Result<PhotoStage> {
     if let Some(file) = &params.pens {
         let canvas = (scene.width_px, scene.height_px);
         let drawer = drawer_at_scale(file, canvas, params.paper_size_mm())?;
-        // Every pixel weighs the same.
-        let weights = None;
         let chosen: Vec<DrawerPen> = choose_pens(
             &scene.image,
-            weights,
+            weights.as_deref(),
             &drawer,
             params.k,
             params.color_space,
@@ -250,11 +260,18 @@ fn palette_stage(scene: &Scene, params: &PlanParams) -> Result<PhotoStage> {
             )),
             reference: reference(),
             drawer: Some(drawer),
+            weights,
         });
     }
     let palette = match params.k {
         Some(k) => {
-            let p = Palette::kmeans(&scene.image, k, params.color_space, params.seed)?;
+            let p = Palette::kmeans(
+                &scene.image,
+                weights.as_deref(),
+                k,
+                params.color_space,
+                params.seed,
+            )?;
             Some(match params.stroke_method {
                 StrokeMethod::Fitted => p.with_exactly(k, &scene.image),
                 StrokeMethod::Plain => p,
@@ -266,6 +283,7 @@ fn palette_stage(scene: &Scene, params: &PlanParams) -> Result<PhotoStage> {
         palette,
         reference: reference(),
         drawer: None,
+        weights,
     })
 }
 
@@ -571,7 +589,7 @@ struct RefineStage {
 fn refine_stage(
     grown: &mut StrokeStage,
     perm: &[usize],
-    scene: &Scene,
+    (scene, weights): (&Scene, Option<&[f32]>),
     params: &PlanParams,
     strokes: &mut [Stroke],
 ) -> Option<RefineStage> {
@@ -593,6 +611,7 @@ fn refine_stage(
     let (summary, refit_palette) = refine(
         &f.ctx,
         (&scene.image, params.paper_rgb()),
+        weights,
         &f.superpixels,
         &f.rules,
         &mut drawn,

@@ -84,6 +84,7 @@ pub const PALETTE_REFITS: usize = 3;
 /// k colours. Returns the refit palette, or `None` when no refit helped.
 fn refit_palette(
     layers: &mut Layers,
+    weights: Option<&[f32]>,
     strokes: &mut [RefinedStroke],
     palette: &Palette,
     summary: &mut RefineSummary,
@@ -92,7 +93,7 @@ fn refit_palette(
     let mut changed = false;
     for _ in 0..PALETTE_REFITS {
         let palette_index: Vec<Option<usize>> = strokes.iter().map(|s| s.palette_index).collect();
-        let shown = layers.visibility(&palette_index, current.len());
+        let shown = layers.visibility(&palette_index, current.len(), weights);
         // A palette of pens moves to other pens of the drawer, any other to the medians.
         let medians = if current.is_pens() {
             shown.best_pens(&current)
@@ -136,6 +137,7 @@ fn refit_palette(
 pub fn refine(
     ctx: &FitContext,
     (photo, paper): (&[u8], [u8; 3]),
+    weights: Option<&[f32]>,
     superpixels: &Superpixels,
     rules: &FrameRules,
     strokes: &mut [RefinedStroke],
@@ -158,7 +160,7 @@ pub fn refine(
     'passes: for pass in 0..=budget.passes {
         if let Some(p) = palette
             .as_ref()
-            .and_then(|p| refit_palette(&mut layers, strokes, p, &mut summary))
+            .and_then(|p| refit_palette(&mut layers, weights, strokes, p, &mut summary))
         {
             palette = Some(p);
             refit = true;
@@ -484,6 +486,7 @@ mod tests {
             let (summary, refit) = refine(
                 &ctx,
                 (&photo, [255; 3]),
+                None,
                 &superpixels,
                 &rules,
                 &mut strokes,
