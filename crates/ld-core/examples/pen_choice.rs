@@ -38,7 +38,7 @@ fn nearest_pens_to_kmeans(
     k: usize,
     space: ColorSpace,
 ) -> ld_core::Result<PenFile> {
-    let centres = Palette::kmeans(&scene.image, k, space, 0)?.with_exactly(k, &scene.image);
+    let centres = Palette::kmeans(&scene.image, None, k, space, 0)?.with_exactly(k, &scene.image);
     let at = |c: [u8; 3]| match space {
         ColorSpace::Rgb => c.map(f32::from),
         ColorSpace::Lab => rgb_to_lab(c),
