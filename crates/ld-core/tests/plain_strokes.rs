@@ -1,13 +1,13 @@
 //! `stroke_method = plain` draws the paper's strokes, byte for byte: the plan files (MCAP and
 //! JSON) and the painting of a few configurations hash to pinned digests. The raster
-//! configuration is the paper's planner throughout; the three that draw cells as a tour keep
+//! configuration is the paper's planner throughout (its plain k-means palette too); the three that draw cells as a tour keep
 //! its strokes and change only their order inside a cell (and which are drawn end-to-start).
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use ld_core::plan_io::plan_to_mcap_bytes;
 use ld_core::strokes::StrokeMethod;
-use ld_core::{CellOrder, Order, PlanParams, plan_scene, synthetic};
+use ld_core::{CellOrder, Order, PaletteWeights, PlanParams, plan_scene, synthetic};
 
 /// FNV-1a, 64 bits: a digest that is the same on every platform and Rust release.
 fn fnv1a(bytes: &[u8]) -> u64 {
@@ -48,6 +48,7 @@ fn plain_strokes_hash_to_their_pinned_digests() {
             "layered, raster",
             PlanParams {
                 cell_order: CellOrder::Raster,
+                palette_weights: PaletteWeights::Plain,
                 ..base.clone()
             },
         ),
@@ -73,9 +74,9 @@ const GOLDEN: [(&str, [u64; 3]); 4] = [
     (
         "default (layered, tour)",
         [
-            8705780824295088911,
-            12683987926072679887,
-            6967687196606928311,
+            7789659832952427682,
+            4798972558305840990,
+            15409061020811812475,
         ],
     ),
     (
@@ -89,16 +90,16 @@ const GOLDEN: [(&str, [u64; 3]); 4] = [
     (
         "interleaved, colours grouped",
         [
-            2784420646134550601,
-            9316881570823568246,
-            14398836623512138529,
+            9172169859198874519,
+            12029565072378762845,
+            6599344423440048105,
         ],
     ),
     (
         "free colours",
         [
-            14287353821528918840,
-            2065522739126443801,
+            12364188136424776663,
+            4427215386500363560,
             4724160376352222745,
         ],
     ),

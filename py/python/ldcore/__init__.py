@@ -31,7 +31,8 @@ that needs it, so ``ldcore.errors`` and ``ldcore.sync`` work without it.
 
 The perception sidecar ``ldcore.perception`` (photo -> scene.npz) is a separate, pure-Python
 distribution (``ldcore-perception``, in py/perception) that ships only the folder
-``ldcore/perception/``; ``ldcore`` never imports it.
+``ldcore/perception/``; ``ldcore`` imports it only inside ``ldcore.face`` (the face detector
+of ``ldcore.eval``'s face onset), and works without it.
 """
 
 from __future__ import annotations
