@@ -19,7 +19,7 @@ use crate::convert::{array_from_vec, row_major, to_py};
 use crate::errors::{kin_err, kin_input};
 
 /// A float64 array made from any array-like (other dtypes are cast, lists are converted).
-type Floats<'py> = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
+pub(crate) type Floats<'py> = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
 
 /// Batches of at least this many poses are computed with the GIL released.
 const DETACH_FROM: usize = 256;
@@ -60,6 +60,36 @@ fn joints(a: &Floats<'_>, what: &str) -> PyResult<Joints> {
     let mut q = [0.0; JOINTS];
     q.copy_from_slice(&v);
     Ok(q)
+}
+
+/// Joint vectors from `a`: one (6,) (`None`: a single vector) or N rows (N, 6) (`Some(N)`);
+/// a `KinematicsInputError` naming `what` (and the row) for another shape or a value that is
+/// not finite.
+pub(crate) fn joint_rows_of(a: &Floats<'_>, what: &str) -> PyResult<(Vec<Joints>, Option<usize>)> {
+    let rows = match a.shape() {
+        [JOINTS] => None,
+        &[n, JOINTS] => Some(n),
+        other => {
+            return Err(kin_input(format!(
+                "{what} must have shape (6,) or (N, 6), got {}",
+                shape_text(other)
+            )));
+        }
+    };
+    let data = row_major(a);
+    let mut out = Vec::with_capacity(data.len() / JOINTS);
+    for (i, row) in data.chunks_exact(JOINTS).enumerate() {
+        if !row.iter().all(|x| x.is_finite()) {
+            return Err(kin_input(match rows {
+                Some(_) => format!("non-finite {what}[{i}]"),
+                None => format!("non-finite {what}"),
+            }));
+        }
+        let mut q = [0.0; JOINTS];
+        q.copy_from_slice(row);
+        out.push(q);
+    }
+    Ok((out, rows))
 }
 
 /// A (4, 4) homogeneous rigid transform as a pose: finite, bottom row (0, 0, 0, 1), rotation

@@ -1,7 +1,8 @@
 //! Dual-arm scheduling (ld-sched): `schedule(plan, cell=None, **params)` → [`Schedule`]
 //! (summary, per-stroke arrays, per-arm [`ArmTimeline`]s of joint samples, run.mcap,
 //! URScript, the executor's programs), the same run `ld-cli run` makes; and
-//! `read_run_programs(run_dir, cell=None)`, the executor's programs a run folder holds.
+//! `read_run_programs(run_dir, cell=None)`, the executor's programs a run folder holds; and
+//! `body_distance(left_q, right_q, cell=None)`, how far apart the arms' bodies are.
 //!
 //! The parameters are `ld_sched::RunParams` flattened, with the same names and defaults:
 //! `centre_band_mm`, `clearance_mm` (scheduler), `arm_margin_mm`, `table_margin_mm`,
@@ -11,6 +12,7 @@ use std::path::PathBuf;
 
 use ld_core::atomic::write_bytes;
 use ld_kin::{JOINTS, Placement, Side};
+use ld_sched::body::ArmsDistance;
 use ld_sched::program::activity_name;
 use ld_sched::program_files::PROGRAMS_DIR;
 use ld_sched::timeline::{Activity, ArmTimeline as ArmSegments, SampleTimes};
@@ -24,8 +26,8 @@ use pyo3::sync::PyOnceLock;
 use pyo3::types::{PyBytes, PyDict, PyTuple};
 
 use crate::convert::{array_from_vec, read_only, to_py};
-use crate::errors::{core_err, kin_err, sched_err, sched_param};
-use crate::kin::Cell;
+use crate::errors::{core_err, kin_err, kin_input, sched_err, sched_param};
+use crate::kin::{Cell, Floats, joint_rows_of};
 use crate::plan_class::Plan;
 
 /// Sample interval of `Schedule.left` / `Schedule.right` (s): run.mcap's default 20 Hz.
@@ -709,6 +711,48 @@ fn read_run_programs<'py>(
     Ok((to_py(py, &files.manifest)?, programs))
 }
 
+/// The closest distance (mm) between the two arms' bodies — the shapes the verification's
+/// arm–arm check measures (`ld_sched::body`: the capsules fitted to UR's meshes, the tool's
+/// capsules and boxes, the pen) — with the left arm at `left_q` and the right at `right_q`,
+/// in `cell` (default: `Cell.default()`); negative: they overlap by that much. Each joint
+/// argument is one vector (6,) or N rows (N, 6) (a single vector stands against every row):
+/// a float for two vectors, else an (N,) array. `KinematicsInputError` for another shape,
+/// different row counts or a value that is not finite. The GIL is released meanwhile.
+#[pyfunction]
+#[pyo3(signature = (left_q, right_q, cell=None))]
+fn body_distance<'py>(
+    py: Python<'py>,
+    left_q: Floats<'py>,
+    right_q: Floats<'py>,
+    cell: Option<&Bound<'py, Cell>>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let (left, left_rows) = joint_rows_of(&left_q, "left_q")?;
+    let (right, right_rows) = joint_rows_of(&right_q, "right_q")?;
+    let rows = match (left_rows, right_rows) {
+        (Some(a), Some(b)) if a != b => {
+            return Err(kin_input(format!(
+                "left_q has {a} rows, right_q {b}: give the same number, or one vector"
+            )));
+        }
+        (a, b) => a.or(b),
+    };
+    let placement = place(py, cell)?;
+    let mm = py.detach(|| {
+        let mut arms = ArmsDistance::new(&placement);
+        (0..rows.unwrap_or(1))
+            .map(|i| {
+                let l = &left[if left_rows.is_some() { i } else { 0 }];
+                let r = &right[if right_rows.is_some() { i } else { 0 }];
+                arms.distance_m(&placement, l, r) * 1e3
+            })
+            .collect::<Vec<f64>>()
+    });
+    match rows {
+        None => Ok(mm.first().copied().unwrap_or(f64::INFINITY).into_pyobject(py)?.into_any()),
+        Some(_) => Ok(PyArray1::from_vec(py, mm).into_any()),
+    }
+}
+
 /// Adds the scheduling function and classes to the module.
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Schedule>()?;
@@ -716,5 +760,6 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(schedule, m)?)?;
     m.add_function(wrap_pyfunction!(default_schedule_params, m)?)?;
     m.add_function(wrap_pyfunction!(read_run_programs, m)?)?;
+    m.add_function(wrap_pyfunction!(body_distance, m)?)?;
     Ok(())
 }

@@ -2,9 +2,10 @@
 //! (`ld_kin::shapes`, in the URDF link frames; every mesh vertex lies inside them), the
 //! tool's shapes from `[tool]` (pen holder or gripper: capsules and boxes in the tool0 frame,
 //! `ld_kin::tool`), and one capsule for the pen (tool flange to pen tip, the cell's pen
-//! radius), placed in the world by forward kinematics.
+//! radius), placed in the world by forward kinematics; and [`ArmsDistance`], the closest
+//! distance between the two arms' shapes at given joint states.
 
-use ld_kin::{ArmPlacement, Joints, Placement, Pose, Side, ToolShape};
+use ld_kin::{ArmPlacement, Joints, PerArm, Placement, Pose, Side, ToolShape};
 use nalgebra::{Point3, Vector3};
 
 use crate::capsules::{Capsule, Cuboid};
@@ -170,5 +171,112 @@ impl ArmBody {
         let mut out = Vec::with_capacity(self.parts.len());
         self.capsules_into(placement, q, &mut out);
         out
+    }
+}
+
+/// The closest distance between the two arms' shapes at given joint states: every pair the
+/// verification's arm–arm check measures (capsule–capsule in closed form, each arm's tool
+/// boxes against the other arm's capsules and boxes), none skipped.
+#[derive(Debug, Clone)]
+pub struct ArmsDistance {
+    bodies: PerArm<ArmBody>,
+    caps: PerArm<Vec<Capsule>>,
+    boxes: PerArm<Vec<Cuboid>>,
+}
+
+impl ArmsDistance {
+    /// Both arms' models in `placement`.
+    pub fn new(placement: &Placement) -> Self {
+        Self {
+            bodies: PerArm::from_fn(|side| ArmBody::new(placement, side)),
+            caps: PerArm::default(),
+            boxes: PerArm::default(),
+        }
+    }
+
+    /// The closest surface distance (m; negative = the depth of the deepest overlap) between
+    /// the left arm at `left_q` and the right arm at `right_q`.
+    pub fn distance_m(&mut self, placement: &Placement, left_q: &Joints, right_q: &Joints) -> f64 {
+        for (side, q) in [(Side::Left, left_q), (Side::Right, right_q)] {
+            self.bodies[side].shapes_into(
+                placement,
+                q,
+                &mut self.caps[side],
+                &mut self.boxes[side],
+            );
+        }
+        let (lc, rc) = (&self.caps.left, &self.caps.right);
+        let (lb, rb) = (&self.boxes.left, &self.boxes.right);
+        let caps = lc.iter().flat_map(|a| rc.iter().map(|b| a.distance(b)));
+        let left_boxes = lb.iter().flat_map(|a| {
+            rc.iter()
+                .map(|c| a.distance_to_capsule(c).distance_m)
+                .chain(rb.iter().map(|b| a.distance_to_box(b).distance_m))
+        });
+        let right_boxes = rb
+            .iter()
+            .flat_map(|b| lc.iter().map(|c| b.distance_to_capsule(c).distance_m));
+        caps.chain(left_boxes)
+            .chain(right_boxes)
+            .fold(f64::INFINITY, f64::min)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testing::placement;
+    use crate::timeline::{Activity, ArmTimeline, Segment, Timeline};
+    use crate::verify::{VerifyParams, verify};
+
+    /// Each arm's joints with its pen tip 30 mm above canvas point `at_mm[side]`.
+    fn above(p: &Placement, at_mm: PerArm<[f64; 2]>) -> PerArm<Joints> {
+        PerArm::from_fn(|side| {
+            let mut pose = p.world_from_tip_on_canvas(side, at_mm[side], 0.0);
+            pose.translation.vector.z += 0.03;
+            p.ik_tip(side, &pose, &p.arm(side).home).unwrap()
+        })
+    }
+
+    #[test]
+    fn pens_at_one_point_overlap_by_both_pen_radii_at_least() {
+        let p = placement();
+        let c = p.cell();
+        let mid = [0.5 * c.canvas.width_mm, 0.5 * c.canvas.height_mm];
+        let q = above(p, PerArm::new(mid, mid));
+        let d_mm = ArmsDistance::new(p).distance_m(p, &q.left, &q.right) * 1e3;
+        assert!(d_mm <= -2.0 * c.pen.radius_mm + 1e-9, "{d_mm} mm");
+    }
+
+    #[test]
+    fn the_distance_is_the_verifications_closest_approach_of_two_standing_arms() {
+        let p = placement();
+        let mut arms = ArmsDistance::new(p);
+        for x_mm in [(30.0, 130.0), (60.0, 110.0), (20.0, 180.0)] {
+            let q = above(p, PerArm::new([x_mm.0, 100.0], [x_mm.1, 120.0]));
+            let tl = Timeline {
+                arms: PerArm::from_fn(|side| ArmTimeline {
+                    side,
+                    segments: vec![Segment {
+                        t0_s: 0.0,
+                        duration_s: 0.1,
+                        activity: Activity::Wait,
+                        path: None,
+                        q_start: q[side],
+                        shared: false,
+                        clearance_mm: 0.0,
+                        zones: Vec::new(),
+                    }],
+                    q0: q[side],
+                }),
+            };
+            let report = verify(&tl, p, &VerifyParams::for_placement(p)).unwrap();
+            let d_mm = arms.distance_m(p, &q.left, &q.right) * 1e3;
+            assert!(
+                (d_mm - report.arm_arm.distance_mm).abs() < 1e-9,
+                "{x_mm:?}: {d_mm} mm, verified {:?}",
+                report.arm_arm
+            );
+        }
     }
 }
