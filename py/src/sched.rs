@@ -747,10 +747,11 @@ fn body_distance<'py>(
             })
             .collect::<Vec<f64>>()
     });
-    match rows {
-        None => Ok(mm.first().copied().unwrap_or(f64::INFINITY).into_pyobject(py)?.into_any()),
-        Some(_) => Ok(PyArray1::from_vec(py, mm).into_any()),
+    if rows.is_some() {
+        return Ok(PyArray1::from_vec(py, mm).into_any());
     }
+    let d_mm = mm.first().copied().unwrap_or(f64::INFINITY);
+    Ok(d_mm.into_pyobject(py)?.into_any())
 }
 
 /// Adds the scheduling function and classes to the module.

@@ -24,6 +24,7 @@ NumPy in, NumPy out::
     run.left.times_s, run.left.q                       # (T,), (T, 6) every 0.05 s; run.sample(dt)
     run.to_mcap("run.mcap"); run.urscript("left"); run.program("left")
     ldcore.read_run_programs("run/")                  # the executor's programs ld-cli run wrote
+    ldcore.body_distance(left_q, right_q)             # mm between the arms' bodies there
 
 Errors are the classes of :mod:`ldcore.errors` (``LdError`` and its subclasses), also
 importable from here. The native module ``ldcore._ldcore`` is loaded on first use of a name
@@ -73,6 +74,7 @@ if TYPE_CHECKING:
     from ._ldcore import Robot as Robot
     from ._ldcore import Scene as Scene
     from ._ldcore import Schedule as Schedule
+    from ._ldcore import body_distance as body_distance
     from ._ldcore import default_params as default_params
     from ._ldcore import default_schedule_params as default_schedule_params
     from ._ldcore import eval as eval
@@ -105,6 +107,7 @@ _NATIVE = (
     "Robot",
     "Scene",
     "Schedule",
+    "body_distance",
     "default_params",
     "default_schedule_params",
     "eval",

@@ -27,6 +27,7 @@ __all__ = [
     "Scene",
     "Schedule",
     "__version__",
+    "body_distance",
     "default_params",
     "default_schedule_params",
     "eval",
@@ -337,6 +338,9 @@ def default_schedule_params(cell: Cell | None = None) -> dict[str, float | int |
 def read_run_programs(
     run_dir: _Path, cell: Cell | None = None
 ) -> tuple[dict[str, Any], dict[str, tuple[str, bytes]]]: ...
+def body_distance(
+    left_q: ArrayLike, right_q: ArrayLike, cell: Cell | None = None
+) -> float | NDArray[np.float64]: ...
 
 # Order quality (py/src/evaluation.rs): the dict `ld-cli eval --json` prints; docs/evaluation.md
 # lists every key.
