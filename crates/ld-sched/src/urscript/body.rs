@@ -26,6 +26,14 @@ pub(super) fn pose_str(p: &Pose) -> String {
     pose_str_near(p, None)
 }
 
+/// A blend radius (m) as URScript: to the micrometre. Rounded to 0.1 mm, a radius capped at
+/// 0.45 of a 0.8 mm move (0.36 mm) would read 0.4 mm, and two such neighbours would overlap
+/// (the controller skips a move whose blend overlaps: "Overlapping Blends", URScript manual,
+/// `movel`).
+pub(super) fn blend_str(r_m: f64) -> String {
+    format!("{r_m:.6}")
+}
+
 /// [`pose_str`] with the rotation vector nearest `prev` of those naming the rotation
 /// ([`rotation_vector_near`]).
 pub(super) fn pose_str_near(p: &Pose, prev: Option<[f64; 3]>) -> String {
@@ -439,22 +447,24 @@ impl<'a> Program<'a> {
             match st {
                 Stmt::Linear { pose, q, v, r, .. } => {
                     let pose = self.pose_text(pose);
+                    let radius = blend_str(*r);
                     self.line(format_args!(
-                        "  movel({pose}, a={LIN_ACCEL_M_S2:.3}, v={v:.4}, r={r:.4})"
+                        "  movel({pose}, a={LIN_ACCEL_M_S2:.3}, v={v:.4}, r={radius})"
                     ));
                     self.moved_blending(*q, *r);
                 }
                 Stmt::Joint { q, pose, v, r } => {
                     let accel = self.accel;
+                    let radius = blend_str(*r);
                     if calibrated == Some(k) {
                         let pose = self.pose_text(pose);
                         self.line(format_args!(
-                            "  movej(get_inverse_kin({pose}, qnear={}), a={accel:.3}, v={v:.4}, r={r:.4})",
+                            "  movej(get_inverse_kin({pose}, qnear={}), a={accel:.3}, v={v:.4}, r={radius})",
                             joints_str(q)
                         ));
                     } else {
                         self.line(format_args!(
-                            "  movej({}, a={accel:.3}, v={v:.4}, r={r:.4})",
+                            "  movej({}, a={accel:.3}, v={v:.4}, r={radius})",
                             joints_str(q)
                         ));
                     }

@@ -317,7 +317,7 @@ fn moves_to_a_slot_or_a_stroke_start_go_through_the_controllers_inverse_kinemati
         let dh0_from_root = pa.model.geometry().root_from_dh0.inverse();
         for l in &calls {
             assert!(
-                l.starts_with("  movej(get_inverse_kin(p[") && l.ends_with("r=0.0000)"),
+                l.starts_with("  movej(get_inverse_kin(p[") && l.ends_with("r=0.000000)"),
                 "{l}"
             );
             let nums = |s: &str| -> Vec<f64> {
@@ -520,4 +520,20 @@ fn merging_keeps_bends_speeds_sync_points_and_strokes() {
             Some(0.0005)
         ]
     );
+}
+
+proptest::proptest! {
+    /// Two neighbouring blends as the text writes them never overlap, however short the move
+    /// between them (a radius rounded up to 0.1 mm would: 0.36 mm of a 0.8 mm move read 0.4).
+    #[test]
+    fn written_blend_radii_of_neighbours_never_overlap(
+        lens_mm in proptest::collection::vec(0.01f64..5.0, 3),
+        want_mm in 0.1f64..3.0,
+    ) {
+        let [a, b, c] = [lens_mm[0] * 1e-3, lens_mm[1] * 1e-3, lens_mm[2] * 1e-3];
+        let read = |r: f64| body::blend_str(r).parse::<f64>().unwrap_or(f64::NAN);
+        let r_in = read(crate::motion::blend_radius(want_mm * 1e-3, a, b));
+        let r_out = read(crate::motion::blend_radius(want_mm * 1e-3, b, c));
+        proptest::prop_assert!(r_in + r_out <= b, "{r_in} + {r_out} > {b}");
+    }
 }

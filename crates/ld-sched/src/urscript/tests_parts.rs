@@ -377,7 +377,7 @@ fn moves_on_a_bigger_plan() {
         let awaited = points[side].iter().filter(|q| q.report).count();
         let stops = after[side]
             .lines()
-            .filter(|l| l.trim_start().starts_with("move") && l.ends_with("r=0.0000)"))
+            .filter(|l| l.trim_start().starts_with("move") && l.ends_with("r=0.000000)"))
             .count();
         println!(
             "{side}: {} sync points, {awaited} of them awaited by the other arm; {stops} moves with r=0",
