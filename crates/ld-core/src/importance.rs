@@ -1,6 +1,7 @@
-//! How much each pixel of the photo matters to the palette: the weights of the palette's
-//! k-means (its samples and its k-means++ seeding), of its refits during refinement and of
-//! the choice of the user's pens ([`crate::pen_choice`]).
+//! How much each pixel of the photo matters: the weights of the palette's k-means (its
+//! samples and its k-means++ seeding), of its refits during refinement, of the choice of the
+//! user's pens ([`crate::pen_choice`]) and of the painting error fitted strokes and
+//! refinement lower ([`error_weights`]: the same weights as whole numbers).
 //!
 //! The paper's k-means weighs every pixel the same, so a large background and a large,
 //! plain garment take most of the k colours and a small region that a viewer looks at first
@@ -30,6 +31,7 @@
 //! The constants were set on the astronaut (docs/palette.md has the figures).
 
 use crate::color::image_to_lab;
+use crate::palette::Visibility;
 use crate::params::PaletteWeights;
 use crate::scene::Scene;
 
@@ -56,16 +58,53 @@ pub fn palette_weights(scene: &Scene, mode: PaletteWeights) -> Option<Vec<f32>> 
     }
 }
 
+/// The weights `mode` gives the painting error of each pixel of `scene` (row-major), as
+/// whole-number multipliers in the units the palette's refits count weights in
+/// ([`Visibility::weight_units`]), or `None` for [`PaletteWeights::Plain`]: every pixel
+/// counts once, the paper's error. A pixel of stuff counts 1, a thing's pixel `m` (the mask
+/// term of the module doc): the subject as a whole, not its colourful and edge pixels — the
+/// saliency and edge terms choose colours well but, in the error, they leave a subject's plain
+/// parts weighing less than the background and the subject is painted worse (docs/palette.md).
+pub fn error_weights(scene: &Scene, mode: PaletteWeights) -> Option<Vec<u32>> {
+    if mode == PaletteWeights::Plain {
+        return None;
+    }
+    let is_thing = thing_pixels(scene);
+    let things = is_thing.iter().filter(|&&t| t).count();
+    let share = subject_share(is_thing.len() - things, things) as f32;
+    let units = |w: f32| u32::try_from(Visibility::weight_units(Some(w)).max(1)).unwrap_or(1);
+    let (stuff_w, thing_w) = (units(1.0), units(share));
+    Some(
+        is_thing
+            .into_iter()
+            .map(|t| if t { thing_w } else { stuff_w })
+            .collect(),
+    )
+}
+
+/// Whether each pixel of `scene` belongs to a thing.
+fn thing_pixels(scene: &Scene) -> Vec<bool> {
+    let things = scene.thing_ids();
+    (0..scene.width_px * scene.height_px)
+        .map(|i| scene.panoptic.get(i).is_some_and(|id| things.contains(id)))
+        .collect()
+}
+
+/// The mask term `m` for `stuff` and `things` pixels.
+fn subject_share(stuff: usize, things: usize) -> f64 {
+    f64::from(THING_SHARE).max(MIN_SUBJECT_SAY * stuff as f64 / things.max(1) as f64)
+}
+
 /// The subject weights of the module doc.
 pub fn subject_weights(scene: &Scene) -> Vec<f32> {
     let (w, h) = (scene.width_px, scene.height_px);
-    let things = scene.thing_ids();
+    let is_thing = thing_pixels(scene);
     let lab = image_to_lab(&scene.image);
     let l_at = |x: usize, y: usize| lab[y * w + x][0];
     // The raw weight of each thing's pixel, `None` for stuff.
     let raw: Vec<Option<f32>> = (0..w * h)
         .map(|i| {
-            if !scene.panoptic.get(i).is_some_and(|id| things.contains(id)) {
+            if !is_thing[i] {
                 return None;
             }
             let (x, y) = (i % w, i / w);
@@ -85,8 +124,7 @@ pub fn subject_weights(scene: &Scene) -> Vec<f32> {
         .flatten()
         .fold((0f64, 0usize), |(s, n), &r| (s + f64::from(r), n + 1));
     let mean = if count > 0 { sum / count as f64 } else { 1.0 };
-    let stuff = (w * h - count) as f64;
-    let share = f64::from(THING_SHARE).max(MIN_SUBJECT_SAY * stuff / count.max(1) as f64);
+    let share = subject_share(w * h - count, count);
     raw.into_iter()
         .map(|r| r.map_or(1.0, |r| (share * f64::from(r) / mean) as f32))
         .collect()
@@ -124,6 +162,31 @@ pub(crate) mod tests {
             "a thing's pixel weighs the subject's share on average: {mean} vs {share}"
         );
         assert!(w.iter().all(|&v| v.is_finite() && v > 0.0));
+    }
+
+    #[test]
+    fn the_error_weighs_a_things_pixel_by_the_mask_term_and_plain_not_at_all() {
+        let scene = synthetic::scene(48, 40);
+        assert_eq!(error_weights(&scene, PaletteWeights::Plain), None);
+        let w = error_weights(&scene, PaletteWeights::Subject).unwrap();
+        let things = scene.thing_ids();
+        let n_things = scene
+            .panoptic
+            .iter()
+            .filter(|id| things.contains(id))
+            .count();
+        let share = subject_share(scene.panoptic.len() - n_things, n_things) as f32;
+        assert!(share >= THING_SHARE);
+        let units = |v: f32| Visibility::weight_units(Some(v)) as u32;
+        for (i, id) in scene.panoptic.iter().enumerate() {
+            let want = if things.contains(id) {
+                units(share)
+            } else {
+                units(1.0)
+            };
+            assert_eq!(w[i], want, "pixel {i}");
+        }
+        assert!(units(share) > units(1.0));
     }
 
     #[test]

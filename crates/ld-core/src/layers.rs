@@ -1,14 +1,15 @@
 //! The final painting as stacks of strokes per pixel, for refinement: each pixel keeps the
 //! strokes covering it in drawing order, so that a trial (a stroke taken away, redrawn
 //! elsewhere or in another colour) recomposites only the pixels of the stroke's old and new
-//! footprints, from the strokes covering each.
+//! footprints, from the strokes covering each. Trials are judged by the weighted error
+//! ([`ErrorWeights`]); the plain error is kept alongside for the summary.
 //!
 //! The stacks live in one arena of packed entries (a stroke's position in the drawing order
 //! and its coverage in one `u32`) with a small head per pixel, not a vector per pixel: a
 //! 2048 × 2048 painting of 20,000 strokes keeps them in under 100 MB.
 
 use crate::footprint::{Footprint, blend, weighted_mean};
-use crate::painting_error::pixel_error;
+use crate::painting_error::{ErrorWeights, pixel_error};
 use crate::palette::Visibility;
 use crate::params::MAX_PLAN_STROKES;
 use crate::render::RgbImage;
@@ -182,19 +183,23 @@ impl Stacks {
 #[derive(Debug)]
 pub(crate) struct Layers<'a> {
     photo: &'a [u8],
+    weights: ErrorWeights<'a>,
     paper: [u8; 3],
     pub(crate) image: RgbImage,
     stacks: Stacks,
     pub(crate) rgb: Vec<[u8; 3]>,
+    /// The painting's error, every pixel counted once.
     pub(crate) total: u64,
+    /// The painting's weighted error (what trials lower; `total` without weights).
+    pub(crate) score: u64,
 }
 
 impl<'a> Layers<'a> {
     /// The painting of strokes (footprint and colour each, in drawing order) over `photo` on
-    /// `paper`; `None` when the strokes are too many to stack (more than [`MAX_PLAN_STROKES`], or 2^32
-    /// stroke pixels).
+    /// `paper`, each pixel's error weighted by `weights`; `None` when the strokes are too many
+    /// to stack (more than [`MAX_PLAN_STROKES`], or 2^32 stroke pixels).
     pub(crate) fn new(
-        photo: &'a [u8],
+        (photo, weights): (&'a [u8], ErrorWeights<'a>),
         (width_px, height_px): (usize, usize),
         paper: [u8; 3],
         strokes: &[(&Footprint, [u8; 3])],
@@ -202,24 +207,23 @@ impl<'a> Layers<'a> {
         let footprints: Vec<&Footprint> = strokes.iter().map(|s| s.0).collect();
         let stacks = Stacks::new(width_px * height_px, &footprints)?;
         let rgb: Vec<[u8; 3]> = strokes.iter().map(|s| s.1).collect();
-        let mut image = RgbImage::white(width_px, height_px);
-        let mut total = 0u64;
-        for i in 0..width_px * height_px {
-            let c = lay_all(paper, stacks.get(i), &rgb);
-            image.data[i * 3..i * 3 + 3].copy_from_slice(&c);
-            total += u64::from(pixel_error(&c, &photo[i * 3..i * 3 + 3]));
-        }
-        Some(Self {
+        let image = RgbImage::white(width_px, height_px);
+        let mut layers = Self {
             photo,
+            weights,
             paper,
             image,
             stacks,
             rgb,
-            total,
-        })
+            total: 0,
+            score: 0,
+        };
+        let rgb = std::mem::take(&mut layers.rgb);
+        layers.recolor_all(rgb);
+        Some(layers)
     }
 
-    /// The error change if stroke `pos` (covering `old`) were taken away.
+    /// The (weighted) error change if stroke `pos` (covering `old`) were taken away.
     pub(crate) fn removal(&self, old: &Footprint, pos: u32) -> i64 {
         let mut delta = 0i64;
         for (i, _) in old.iter() {
@@ -229,13 +233,15 @@ impl<'a> Layers<'a> {
             }
             let c = lay_all(below, above, &self.rgb);
             let ph = &self.photo[i * 3..i * 3 + 3];
-            delta += i64::from(pixel_error(&c, ph))
-                - i64::from(pixel_error(&self.image.data[i * 3..i * 3 + 3], ph));
+            delta += self.weights.of(i, pixel_error(&c, ph))
+                - self
+                    .weights
+                    .of(i, pixel_error(&self.image.data[i * 3..i * 3 + 3], ph));
         }
         delta
     }
 
-    /// For each colour, the error change of drawing stroke `pos` as `fp` in that colour once
+    /// For each colour, the (weighted) error change of drawing stroke `pos` as `fp` in that colour once
     /// the stroke is taken away: with [`Layers::removal`], the change of the whole trial.
     pub(crate) fn additions(
         &self,
@@ -252,16 +258,18 @@ impl<'a> Layers<'a> {
                 continue;
             }
             let ph = &self.photo[i * 3..i * 3 + 3];
-            let without = i64::from(pixel_error(&lay_all(below, above, &self.rgb), ph));
+            let without = self
+                .weights
+                .of(i, pixel_error(&lay_all(below, above, &self.rgb), ph));
             for (d, &c) in out.iter_mut().zip(colors) {
                 let with = lay_all(lay(below, a, c), above, &self.rgb);
-                *d += i64::from(pixel_error(&with, ph)) - without;
+                *d += self.weights.of(i, pixel_error(&with, ph)) - without;
             }
         }
     }
 
-    /// Makes stroke `pos` (covering `old`) cover `fp` in colour `rgb`; returns the error
-    /// change, or `None` (and changes nothing) when the stacks have no room left for it.
+    /// Makes stroke `pos` (covering `old`) cover `fp` in colour `rgb`; returns the (weighted)
+    /// error change, or `None` (and changes nothing) when the stacks have no room left for it.
     pub(crate) fn apply(
         &mut self,
         old: &Footprint,
@@ -285,25 +293,30 @@ impl<'a> Layers<'a> {
             }
         }
         self.rgb[pos as usize] = rgb;
-        let mut delta = 0i64;
+        let (mut delta, mut weighted) = (0i64, 0i64);
         let (stacks, rgbs, photo, image) = (&self.stacks, &self.rgb, self.photo, &mut self.image);
-        let paper = self.paper;
+        let (paper, weights) = (self.paper, self.weights);
         merge(old, fp, |i| {
             let c = lay_all(paper, stacks.get(i), rgbs);
             let ph = &photo[i * 3..i * 3 + 3];
             let px = &mut image.data[i * 3..i * 3 + 3];
-            delta += i64::from(pixel_error(&c, ph)) - i64::from(pixel_error(px, ph));
+            let (after, before) = (pixel_error(&c, ph), pixel_error(px, ph));
+            delta += i64::from(after) - i64::from(before);
+            weighted += weights.of(i, after) - weights.of(i, before);
             px.copy_from_slice(&c);
         });
         self.total = self.total.wrapping_add_signed(delta);
-        Some(delta)
+        self.score = self.score.wrapping_add_signed(weighted);
+        Some(weighted)
     }
 
+    /// Pixel `i`'s weighted error.
     pub(crate) fn error_at(&self, i: usize) -> u32 {
         pixel_error(
             &self.image.data[i * 3..i * 3 + 3],
             &self.photo[i * 3..i * 3 + 3],
         )
+        .saturating_mul(self.weights.at(i))
     }
 
     /// Where each palette colour shows: every stroke's visible share of each pixel (its
@@ -338,14 +351,13 @@ impl<'a> Layers<'a> {
         v
     }
 
-    /// Total error if every stroke took the colour `rgb` gives it.
-    pub(crate) fn total_with(&self, rgb: &[[u8; 3]]) -> u64 {
+    /// Total weighted error if every stroke took the colour `rgb` gives it.
+    pub(crate) fn score_with(&self, rgb: &[[u8; 3]]) -> u64 {
         (0..self.stacks.heads.len())
             .map(|i| {
-                u64::from(pixel_error(
-                    &lay_all(self.paper, self.stacks.get(i), rgb),
-                    &self.photo[i * 3..i * 3 + 3],
-                ))
+                let c = lay_all(self.paper, self.stacks.get(i), rgb);
+                self.weights
+                    .of(i, pixel_error(&c, &self.photo[i * 3..i * 3 + 3])) as u64
             })
             .sum()
     }
@@ -353,13 +365,16 @@ impl<'a> Layers<'a> {
     /// Gives the strokes new colours, recompositing every pixel.
     pub(crate) fn recolor_all(&mut self, rgb: Vec<[u8; 3]>) {
         self.rgb = rgb;
-        let mut total = 0u64;
+        let (mut total, mut score) = (0u64, 0u64);
         for i in 0..self.stacks.heads.len() {
             let c = lay_all(self.paper, self.stacks.get(i), &self.rgb);
             self.image.data[i * 3..i * 3 + 3].copy_from_slice(&c);
-            total += u64::from(pixel_error(&c, &self.photo[i * 3..i * 3 + 3]));
+            let e = pixel_error(&c, &self.photo[i * 3..i * 3 + 3]);
+            total += u64::from(e);
+            score += self.weights.of(i, e) as u64;
         }
         self.total = total;
+        self.score = score;
     }
 
     /// Coverage-weighted mean of the photo over the pixels where stroke `pos` is on top.

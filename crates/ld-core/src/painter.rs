@@ -143,7 +143,7 @@ impl Fitter<'_> {
         let mut seeds = alternative_seeds(
             self.superpixels.pixels(at.rank, at.index),
             rules.width_px,
-            |i| canvas.error_at(i),
+            |i| canvas.weighted_error_at(i),
             seed,
             |i| rules.keeps_place(i, at.depth_bin, seed),
             ALTERNATIVE_SEEDS,

@@ -16,7 +16,7 @@ use crate::color::image_to_lab;
 use crate::error::Result;
 use crate::footprint::Footprint;
 use crate::frames::{DepthHistogram, Frame, compute_frames};
-use crate::importance::palette_weights;
+use crate::importance::{error_weights, palette_weights};
 use crate::orders::{StrokeKey, permutation};
 use crate::overdraw::cap_overdraw;
 use crate::painter::{self, Fitter, FrameRules, Painter, SeedPlace};
@@ -170,7 +170,11 @@ pub fn plan_scene(
         let refined = refine_stage(
             &mut grown,
             &ordered.perm,
-            (scene, photo.weights.as_deref()),
+            (
+                scene,
+                photo.weights.as_deref(),
+                photo.error_weights.as_deref(),
+            ),
             params,
             &mut strokes,
         );
@@ -222,6 +226,9 @@ struct PhotoStage {
     /// The pixels' importance for the palette, its refits and the pen choice (`None`: the
     /// paper's plain k-means, every pixel the same).
     weights: Option<Vec<f32>>,
+    /// The multipliers of each pixel's painting error for fitting and refinement (`None`:
+    /// every pixel counts once, the paper's error).
+    error_weights: Option<Vec<u32>>,
 }
 
 /// The palette and the blurred reference. The palette is k-means (fitted strokes get exactly
@@ -229,6 +236,7 @@ struct PhotoStage {
 /// each pixel weighted by its importance ([`palette_weights`]).
 fn palette_stage(scene: &Scene, params: &PlanParams) -> Result<PhotoStage> {
     let weights = palette_weights(scene, params.palette_weights);
+    let error_weights = error_weights(scene, params.palette_weights);
     let reference = || {
         Reference::new(
             &scene.image,
@@ -261,6 +269,7 @@ fn palette_stage(scene: &Scene, params: &PlanParams) -> Result<PhotoStage> {
             reference: reference(),
             drawer: Some(drawer),
             weights,
+            error_weights,
         });
     }
     let palette = match params.k {
@@ -284,6 +293,7 @@ fn palette_stage(scene: &Scene, params: &PlanParams) -> Result<PhotoStage> {
         reference: reference(),
         drawer: None,
         weights,
+        error_weights,
     })
 }
 
@@ -462,7 +472,8 @@ fn painter_for<'a>(
     Ok(match params.stroke_method {
         StrokeMethod::Plain => painter::plain((w, h), paper, &photo.reference, palette, sp)?,
         StrokeMethod::Fitted => Painter::Fitted(Box::new(Fitter {
-            canvas: ErrorCanvas::on_paper(&scene.image, (w, h), paper),
+            canvas: ErrorCanvas::on_paper(&scene.image, (w, h), paper)
+                .weighted(photo.error_weights.as_deref()),
             ctx: FitContext {
                 reference: &photo.reference,
                 palette,
@@ -589,7 +600,7 @@ struct RefineStage {
 fn refine_stage(
     grown: &mut StrokeStage,
     perm: &[usize],
-    (scene, weights): (&Scene, Option<&[f32]>),
+    (scene, weights, error_weights): (&Scene, Option<&[f32]>, Option<&[u32]>),
     params: &PlanParams,
     strokes: &mut [Stroke],
 ) -> Option<RefineStage> {
@@ -611,7 +622,7 @@ fn refine_stage(
     let (summary, refit_palette) = refine(
         &f.ctx,
         (&scene.image, params.paper_rgb()),
-        weights,
+        (weights, error_weights),
         &f.superpixels,
         &f.rules,
         &mut drawn,

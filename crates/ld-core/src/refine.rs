@@ -6,6 +6,11 @@
 //! if it lowers the error of the final painting. The order is untouched and each stroke keeps
 //! its prediction and frame, so N stays exact and the error never rises.
 //!
+//! The error is weighted by the pixels' importance ([`crate::importance`], the palette's
+//! weights) when the plan has weights: trials, palette refits and the pixels replacement
+//! seeds move to are all judged by it, so the budget goes to the subject first. Without
+//! weights every pixel counts once (the paper's refinement).
+//!
 //! The final painting is kept as a stack of strokes per pixel; a trial recomposites only the
 //! pixels of the stroke's old and new footprints, from the strokes covering each.
 //!
@@ -20,6 +25,7 @@ use crate::color::rgb_u8;
 use crate::footprint::Footprint;
 use crate::layers::Layers;
 use crate::painter::{FrameRules, SeedPlace};
+use crate::painting_error::ErrorWeights;
 use crate::palette::Palette;
 use crate::strokes::StrokeParams;
 use crate::variants::{
@@ -114,7 +120,7 @@ fn refit_palette(
             .zip(&layers.rgb)
             .map(|(s, &old)| s.palette_index.map_or(old, |c| colors[c]))
             .collect();
-        if layers.total_with(&rgb) >= layers.total {
+        if layers.score_with(&rgb) >= layers.score {
             break;
         }
         layers.recolor_all(rgb);
@@ -133,11 +139,14 @@ fn refit_palette(
 }
 
 /// Refines `strokes` (in drawing order) over `photo`: the palette first (when there is one),
-/// then the strokes, pass after pass. Returns what it did and the refit palette, if any.
+/// then the strokes, pass after pass. The palette's refits weigh the photo by `weights` (the
+/// palette's importance weights), and every trial is judged by the error weighted by
+/// `error_weights` ([`crate::importance::error_weights`]; `None`: every pixel counts once).
+/// Returns what it did (its errors are the plain ones) and the refit palette, if any.
 pub fn refine(
     ctx: &FitContext,
     (photo, paper): (&[u8], [u8; 3]),
-    weights: Option<&[f32]>,
+    (weights, error_weights): (Option<&[f32]>, Option<&[u32]>),
     superpixels: &Superpixels,
     rules: &FrameRules,
     strokes: &mut [RefinedStroke],
@@ -146,7 +155,8 @@ pub fn refine(
     let (w, h) = (rules.width_px, rules.height_px);
     let started = Instant::now();
     let drawn: Vec<(&Footprint, [u8; 3])> = strokes.iter().map(|s| (&s.footprint, s.rgb)).collect();
-    let Some(mut layers) = Layers::new(photo, (w, h), paper, &drawn) else {
+    let scored = (photo, ErrorWeights(error_weights));
+    let Some(mut layers) = Layers::new(scored, (w, h), paper, &drawn) else {
         // Too many strokes to stack (see `Layers::new`): left as painted.
         return (RefineSummary::default(), None);
     };
@@ -402,9 +412,17 @@ mod tests {
     }
 
     fn layers_of<'a>(photo: &'a [u8], strokes: &[RefinedStroke]) -> Layers<'a> {
+        weighted_layers_of(photo, None, strokes)
+    }
+
+    fn weighted_layers_of<'a>(
+        photo: &'a [u8],
+        weights: Option<&'a [u32]>,
+        strokes: &[RefinedStroke],
+    ) -> Layers<'a> {
         let drawn: Vec<(&Footprint, [u8; 3])> =
             strokes.iter().map(|s| (&s.footprint, s.rgb)).collect();
-        Layers::new(photo, (W, H), [255; 3], &drawn).unwrap()
+        Layers::new((photo, ErrorWeights(weights)), (W, H), [255; 3], &drawn).unwrap()
     }
 
     fn painted_total(strokes: &[RefinedStroke], photo: &[u8]) -> u64 {
@@ -450,6 +468,63 @@ mod tests {
     }
 
     #[test]
+    fn weighted_trials_are_judged_as_the_weighted_painting_judges_them() {
+        let photo = photo();
+        let weights: Vec<u32> = (0..W * H).map(|i| 16 + (i % 7) as u32 * 5).collect();
+        let weighted_total = |strokes: &[RefinedStroke]| -> u64 {
+            let layers = strokes.iter().map(|s| (&s.footprint, s.rgb));
+            let image = paint_in_order(W, H, layers, &[]).0.data;
+            (0..W * H)
+                .map(|i| {
+                    let e = crate::painting_error::pixel_error(
+                        &image[i * 3..i * 3 + 3],
+                        &photo[i * 3..i * 3 + 3],
+                    );
+                    u64::from(e) * u64::from(weights[i])
+                })
+                .sum()
+        };
+        let mut rng = Rng::new(6, 0);
+        let (_, seeds) = seeds(20);
+        let mut strokes = random_strokes(&seeds, &mut rng);
+        let mut layers = weighted_layers_of(&photo, Some(&weights), &strokes);
+        assert_eq!(layers.score, weighted_total(&strokes));
+        assert_eq!(
+            layers.total,
+            painted_total(&strokes, &photo),
+            "plain alongside"
+        );
+        for _ in 0..30 {
+            let pos = rng.below(strokes.len());
+            let other = random_strokes(&seeds[rng.below(seeds.len())..][..1], &mut rng).remove(0);
+            let c = palette().colors[rng.below(4)];
+            let mut adds = Vec::new();
+            layers.additions(pos as u32, &other.footprint, &[c], &mut adds);
+            let claimed = layers.removal(&strokes[pos].footprint, pos as u32) + adds[0];
+            let old = std::mem::take(&mut strokes[pos].footprint);
+            let before = layers.score;
+            assert_eq!(
+                layers.apply(&old, pos as u32, &other.footprint, c),
+                Some(claimed)
+            );
+            strokes[pos].footprint = other.footprint;
+            strokes[pos].rgb = c;
+            assert_eq!(layers.score as i64 - before as i64, claimed);
+            assert_eq!(layers.score, weighted_total(&strokes));
+            assert_eq!(layers.total, painted_total(&strokes, &photo));
+        }
+        let rgb: Vec<[u8; 3]> = strokes.iter().map(|_| [90, 90, 90]).collect();
+        let grey: Vec<RefinedStroke> = strokes
+            .iter()
+            .map(|s| RefinedStroke {
+                rgb: [90, 90, 90],
+                ..s.clone()
+            })
+            .collect();
+        assert_eq!(layers.score_with(&rgb), weighted_total(&grey));
+    }
+
+    #[test]
     fn refinement_never_raises_the_error_and_keeps_every_stroke_in_its_place() {
         let photo = photo();
         let reference = Reference::new(&photo, W, H, 1.0, 1.0);
@@ -486,7 +561,7 @@ mod tests {
             let (summary, refit) = refine(
                 &ctx,
                 (&photo, [255; 3]),
-                None,
+                (None, None),
                 &superpixels,
                 &rules,
                 &mut strokes,
@@ -542,6 +617,90 @@ mod tests {
         assert!(
             offered < best.len(),
             "most strokes of a refined painting are settled"
+        );
+    }
+
+    /// The two-colour photo of [`a_weighted_trial_paints_the_subject_first`]: red left of
+    /// x = 20 (the subject), blue right of it.
+    fn red_and_blue(w: usize, h: usize) -> Vec<u8> {
+        (0..w * h)
+            .flat_map(|i| if i % w < 20 { RED } else { BLUE })
+            .collect()
+    }
+
+    const RED: [u8; 3] = [200, 40, 40];
+    const BLUE: [u8; 3] = [40, 40, 200];
+
+    /// One grey stroke over the border, more of it over the blue: refined by the plain error
+    /// it turns blue (more pixels get right), by an error that weighs the red subject's pixels
+    /// eight times it turns red (the subject's pixels get right).
+    fn refined_colour(error_weights: Option<&[u32]>) -> [u8; 3] {
+        let (w, h) = (40, 20);
+        let photo = red_and_blue(w, h);
+        let reference = Reference::new(&photo, w, h, 1.0, 1.0);
+        let p = Palette::from_colors(vec![RED, BLUE, [128; 3]], ColorSpace::Rgb);
+        let ctx = FitContext {
+            reference: &reference,
+            palette: Some(&p),
+            stroke: StrokeParams::for_tests(6.0, 6.0, 1.0),
+            pen: None,
+        };
+        let lab = crate::color::image_to_lab(&photo);
+        let mut ws = SlicWorkspace::new(w, vec![0; w * h]);
+        let pixels: Vec<u32> = (0..(w * h) as u32).collect();
+        let seeds = ws.seeds(&lab, 0, &pixels, 1, SlicParams::default());
+        let superpixels = Superpixels::collect(&ws, w * h, &[seeds.len()]);
+        let depth = vec![0.5; w * h];
+        let rules = FrameRules {
+            depth: &depth,
+            hist: crate::frames::DepthHistogram::new(&depth, 1),
+            grid: 1,
+            width_px: w,
+            height_px: h,
+        };
+        let points = vec![[16.0, 10.0], [30.0, 10.0]];
+        let mut strokes = vec![RefinedStroke {
+            footprint: Footprint::of(&points, 6.0, w, h),
+            width_px: 6.0,
+            points,
+            palette_index: Some(2),
+            rgb: [128; 3],
+            seed: (23, 10),
+            place: SeedPlace {
+                rank: 0,
+                index: 0,
+                seed: seeds[0],
+                depth_bin: 0,
+            },
+        }];
+        let budget = RefineBudget {
+            passes: 1,
+            time_cap: Duration::from_secs(3600),
+            keep_pens: false,
+        };
+        let weights = (None, error_weights);
+        let (summary, _) = refine(
+            &ctx,
+            (&photo, [255; 3]),
+            weights,
+            &superpixels,
+            &rules,
+            &mut strokes,
+            budget,
+        );
+        assert!(summary.error_after < summary.error_before);
+        strokes[0].rgb
+    }
+
+    #[test]
+    fn a_weighted_trial_paints_the_subject_first() {
+        let (w, h) = (40, 20);
+        assert_eq!(refined_colour(None), BLUE, "the plain error: most pixels");
+        let subject: Vec<u32> = (0..w * h).map(|i| if i % w < 20 { 8 } else { 1 }).collect();
+        assert_eq!(
+            refined_colour(Some(&subject)),
+            RED,
+            "the subject's pixels first"
         );
     }
 }
