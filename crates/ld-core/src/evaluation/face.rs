@@ -198,26 +198,36 @@ pub struct FaceFrames {
 
 impl FaceFrames {
     /// The onset from the detector's boxes on [`FaceFrames::images`], one list per image in
-    /// the same order; a detector that answered for another number of images is an error.
+    /// the same order ([`onset_at`]).
     pub fn onset(&self, boxes: &[Vec<FaceBox>]) -> Result<FaceOnset> {
-        if boxes.len() != self.images.len() {
-            return Err(CoreError::param(
-                "face boxes",
-                format!(
-                    "the detector answered for {} images, not the {} it was shown",
-                    boxes.len(),
-                    self.images.len()
-                ),
-            ));
-        }
-        let points: Vec<(f64, usize, Vec<FaceBox>)> = self
-            .points
-            .iter()
-            .zip(&boxes[1..])
-            .map(|(&(f, s), b)| (f, s, b.clone()))
-            .collect();
-        Ok(FaceOnset::measure(&boxes[0], &points))
+        onset_at(&self.points, boxes)
     }
+}
+
+/// The onset from the detector's boxes on the photo and the partial paintings at `points`
+/// (`(fraction, strokes)`, in drawing order): `boxes[0]` on the photo, `boxes[i]` on the
+/// painting at `points[i - 1]`. A detector that answered for another number of images than
+/// it was shown (the photo and one per point) is an error.
+pub fn onset_at(points: &[(f64, usize)], boxes: &[Vec<FaceBox>]) -> Result<FaceOnset> {
+    let Some((photo, paintings)) = boxes
+        .split_first()
+        .filter(|(_, rest)| rest.len() == points.len())
+    else {
+        return Err(CoreError::param(
+            "face boxes",
+            format!(
+                "the detector answered for {} images, not the {} it was shown",
+                boxes.len(),
+                points.len() + 1
+            ),
+        ));
+    };
+    let points: Vec<(f64, usize, Vec<FaceBox>)> = points
+        .iter()
+        .zip(paintings)
+        .map(|(&(f, s), b)| (f, s, b.clone()))
+        .collect();
+    Ok(FaceOnset::measure(photo, &points))
 }
 
 /// The stroke counts of [`face_fractions`] on a plan of `n` strokes.
@@ -324,6 +334,25 @@ mod tests {
         assert_eq!(json["why"], "run it");
         assert_eq!(e.cell(), "no face");
         assert_eq!(FaceOnset::no_detector("x").cell(), "no detector");
+    }
+
+    #[test]
+    fn boxes_are_matched_to_the_photo_and_the_points_shown() {
+        let face = b(0.0, 0.0, 10.0, 10.0);
+        let points = [(0.5, 5), (1.0, 10)];
+        let e = onset_at(&points, &[vec![face], vec![], vec![face]]).unwrap();
+        assert_eq!((e.face_onset, e.points[1].strokes), (Some(1.0), 10));
+        assert_eq!(e.photo_face, Some(face));
+        // One answer short, or one too many: an error naming both counts.
+        let short = onset_at(&points, &[vec![face], vec![face]]).unwrap_err();
+        assert!(
+            short
+                .to_string()
+                .contains("answered for 2 images, not the 3"),
+            "{short}"
+        );
+        assert!(onset_at(&points, &[vec![], vec![], vec![], vec![]]).is_err());
+        assert!(onset_at(&[], &[]).is_err());
     }
 
     #[test]

@@ -186,6 +186,22 @@ pub fn evaluate_keeping(
     params: &EvalParams,
     keep: &[f64],
 ) -> Result<(Evaluation, Vec<Snapshot>)> {
+    evaluate_inner(plan, scene, params, keep, None).map(|(e, shots, _)| (e, shots))
+}
+
+/// What a face detector is shown while the plan is replayed: the photo first, then the partial
+/// painting at each point of [`face::face_counts`], each image the detector's to keep.
+pub type ShowFace<'a> = &'a mut dyn FnMut(RgbImage);
+
+/// [`evaluate_keeping`], showing `faces` (when given) the photo and the partial paintings as
+/// they are drawn; also returns the `(fraction, strokes)` of the paintings shown.
+fn evaluate_inner(
+    plan: &Plan,
+    scene: &Scene,
+    params: &EvalParams,
+    keep: &[f64],
+    mut faces: Option<ShowFace<'_>>,
+) -> Result<(Evaluation, Vec<Snapshot>, Vec<(f64, usize)>)> {
     params.validate()?;
     let (w, h) = (plan.meta.canvas.width_px, plan.meta.canvas.height_px);
     if (w, h) != (scene.width_px, scene.height_px) {
@@ -205,6 +221,12 @@ pub fn evaluate_keeping(
     fractions.push(1.0);
     fractions.push(params.early_fraction);
     fractions.extend(keep.iter().copied().filter(|f| *f > 0.0 && *f <= 1.0));
+    let face_fractions = if faces.is_some() {
+        face::face_fractions()
+    } else {
+        Vec::new()
+    };
+    fractions.extend_from_slice(&face_fractions);
     fractions.sort_by(f64::total_cmp);
     fractions.dedup();
     let mut counts: Vec<usize> = fractions.iter().map(|&f| strokes_at(f, n)).collect();
@@ -229,7 +251,15 @@ pub fn evaluate_keeping(
     let mut final_subject = None;
     let mut silhouette_first = None;
     let mut snapshots = Vec::new();
+    let mut face_points = Vec::new();
     let mut final_score = None;
+    if let Some(show) = faces.as_mut() {
+        show(RgbImage {
+            width_px: w,
+            height_px: h,
+            data: scene.image.clone(),
+        });
+    }
     let replayed = replay::replay((&plan.strokes, plan.paper_rgb()), w, h, &counts, |c| {
         // Every fraction that lands on this count (several may, on a short plan).
         let here: Vec<f64> = fractions
@@ -281,12 +311,38 @@ pub fn evaluate_keeping(
                 early,
             ));
         }
-        for &f in here.iter().filter(|f| keep.contains(f)) {
+        // The canvas goes to its last user; earlier ones get a copy.
+        let kept: Vec<f64> = here.iter().copied().filter(|f| keep.contains(f)).collect();
+        let shown: Vec<f64> = here
+            .iter()
+            .copied()
+            .filter(|f| face_fractions.contains(f))
+            .collect();
+        let mut image = c.image;
+        let mut users = kept.len() + shown.len();
+        let mut next_image = || {
+            users -= 1;
+            if users == 0 {
+                RgbImage {
+                    data: std::mem::take(&mut image.data),
+                    ..image
+                }
+            } else {
+                image.clone()
+            }
+        };
+        for f in kept {
             snapshots.push(Snapshot {
                 fraction: f,
                 strokes: c.strokes,
-                image: c.image.clone(),
+                image: next_image(),
             });
+        }
+        if let Some(show) = faces.as_mut() {
+            for f in shown {
+                face_points.push((f, c.strokes));
+                show(next_image());
+            }
         }
     })?;
     let final_score = final_score.unwrap_or(blank_all);
@@ -323,39 +379,38 @@ pub fn evaluate_keeping(
         lpips: None,
         lpips_note: LPIPS_NOTE.to_string(),
     };
-    Ok((evaluation, snapshots))
+    Ok((evaluation, snapshots, face_points))
 }
 
-/// [`evaluate_keeping`], also handing back what a face detector is to be shown
-/// ([`face::FaceFrames`]: the photo and the partial painting after every 1 % of the strokes);
-/// the snapshots are those of `keep` only. The caller runs the detector and sets
-/// [`Evaluation::face`] from [`face::FaceFrames::onset`] (or [`FaceOnset::no_detector`]).
+/// [`evaluate_keeping`], showing a face detector the photo and then the partial painting after
+/// every 1 % of the strokes ([`face::face_counts`]) as they are drawn, each image `show`'s to
+/// keep: a detector in another process can work while the plan is replayed. Returns the
+/// `(fraction, strokes)` of the paintings shown, in drawing order; the caller sets
+/// [`Evaluation::face`] from [`face::onset_at`] with the detector's boxes (or
+/// [`FaceOnset::no_detector`]).
+pub fn evaluate_showing_faces(
+    plan: &Plan,
+    scene: &Scene,
+    params: &EvalParams,
+    keep: &[f64],
+    show: ShowFace<'_>,
+) -> Result<(Evaluation, Vec<Snapshot>, Vec<(f64, usize)>)> {
+    evaluate_inner(plan, scene, params, keep, Some(show))
+}
+
+/// [`evaluate_showing_faces`] with the images collected ([`face::FaceFrames`]: the photo and
+/// the partial painting after every 1 % of the strokes); the snapshots are those of `keep`
+/// only. The caller runs the detector and sets [`Evaluation::face`] from
+/// [`face::FaceFrames::onset`] (or [`FaceOnset::no_detector`]).
 pub fn evaluate_for_faces(
     plan: &Plan,
     scene: &Scene,
     params: &EvalParams,
     keep: &[f64],
 ) -> Result<(Evaluation, Vec<Snapshot>, face::FaceFrames)> {
-    let counts = face::face_counts(plan.strokes.len());
-    let mut wanted: Vec<f64> = counts.iter().map(|c| c.0).collect();
-    wanted.extend_from_slice(keep);
-    let (evaluation, shots) = evaluate_keeping(plan, scene, params, &wanted)?;
-    let mut images = vec![RgbImage {
-        width_px: scene.width_px,
-        height_px: scene.height_px,
-        data: scene.image.clone(),
-    }];
-    let mut points = Vec::with_capacity(counts.len());
-    let mut kept = Vec::new();
-    for shot in shots {
-        if counts.iter().any(|c| c.0 == shot.fraction) {
-            points.push((shot.fraction, shot.strokes));
-            images.push(shot.image.clone());
-        }
-        if keep.contains(&shot.fraction) {
-            kept.push(shot);
-        }
-    }
+    let mut images = Vec::with_capacity(face::FACE_POINTS + 1);
+    let (evaluation, kept, points) =
+        evaluate_showing_faces(plan, scene, params, keep, &mut |im| images.push(im))?;
     Ok((evaluation, kept, face::FaceFrames { images, points }))
 }
 
@@ -487,5 +542,55 @@ mod tests {
         assert_eq!(frames.images[100].data, last[0].image.data);
         assert_eq!(e.face.status, FaceStatus::NotMeasured);
         assert!(frames.onset(&[Vec::new()]).is_err());
+    }
+
+    #[test]
+    fn the_detector_is_shown_the_photo_then_each_percent_as_it_is_drawn() {
+        let scene = synthetic::scene(40, 30);
+        let params = PlanParams {
+            n: 250,
+            ..PlanParams::default()
+        };
+        let plan = plan_scene(&scene, &params, &mut |_, _, _| {}).unwrap().plan;
+        let eval = EvalParams::default();
+        let mut shown = Vec::new();
+        // 0.1 is both kept and shown: the snapshot and the shown image are the same canvas.
+        let (e, kept, points) =
+            evaluate_showing_faces(&plan, &scene, &eval, &[0.1, 0.333], &mut |im| {
+                shown.push(im)
+            })
+            .unwrap();
+        assert_eq!(shown.len(), 101);
+        assert_eq!(points.len(), 100);
+        assert_eq!(shown[0].data, scene.image);
+        assert_eq!(
+            (points[0], points[9], points[99]),
+            ((0.01, 3), (0.1, 25), (1.0, 250))
+        );
+        assert_eq!(
+            kept.iter()
+                .map(|s| (s.fraction, s.strokes))
+                .collect::<Vec<_>>(),
+            vec![(0.1, 25), (0.333, 83)]
+        );
+        assert_eq!(kept[0].image.data, shown[10].data);
+        // Every shown painting is the canvas after its strokes, as evaluate_keeping keeps it.
+        let fractions: Vec<f64> = points.iter().map(|p| p.0).collect();
+        let (plain, all) = evaluate_keeping(&plan, &scene, &eval, &fractions).unwrap();
+        assert_eq!(all.len(), 100);
+        for (shot, im) in all.iter().zip(&shown[1..]) {
+            assert_eq!(shot.image.data, im.data, "at {}", shot.fraction);
+        }
+        // Showing the detector changes no figure.
+        assert_eq!(plain, e);
+        let (_, _, frames) = evaluate_for_faces(&plan, &scene, &eval, &[]).unwrap();
+        assert_eq!(frames.points, points);
+        assert!(
+            frames
+                .images
+                .iter()
+                .zip(&shown)
+                .all(|(a, b)| a.data == b.data)
+        );
     }
 }

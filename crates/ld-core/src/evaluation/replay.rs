@@ -1,5 +1,7 @@
 //! Replaying a plan once, in order: the painted canvas and, per pixel, how many strokes cover
-//! it, with a callback at each checkpoint — every partial canvas from one pass.
+//! it, with a callback at each checkpoint — every partial canvas from one pass. The callback
+//! owns each checkpoint's canvas image (a fresh copy of the canvas), so it can keep it without
+//! copying it again.
 //!
 //! A pixel counts as covered by a stroke by [`crate::overdraw`]'s rule.
 
@@ -20,8 +22,8 @@ pub struct ReplaySummary {
 pub struct Checkpoint<'a> {
     /// Strokes drawn so far.
     pub strokes: usize,
-    /// The painting so far.
-    pub image: &'a RgbImage,
+    /// The painting so far (the callback's to keep).
+    pub image: RgbImage,
     /// Strokes covering each pixel so far (row-major, canvas-sized).
     pub coverage: &'a [u32],
 }
@@ -46,10 +48,9 @@ pub fn replay(
     let mut coverage = vec![0u32; width_px * height_px];
     let mut next = counts.iter().copied().peekable();
     let mut snapshot = |done: usize, canvas: &Canvas, coverage: &[u32]| {
-        let image = canvas.to_rgb();
         at(Checkpoint {
             strokes: done,
-            image: &image,
+            image: canvas.to_rgb(),
             coverage,
         });
     };
