@@ -1,6 +1,7 @@
 """The face detector (BlazeFace short range run by cv2.dnn) and ``face detect``: a face where
-the astronaut's face is, none on photos without one, one JSON line per image of a stack, and a
-missing model that names ``models fetch face``."""
+the astronaut's face is, none on photos without one, one JSON line per image of a stack or of
+frames streamed on stdin (the same answers), and a missing model that names
+``models fetch face``."""
 
 from __future__ import annotations
 
@@ -85,6 +86,72 @@ def test_face_detect_prints_one_json_line_per_image_of_a_stack(tmp_path, astrona
     assert len(lines[0]["faces"]) == 1 and lines[1]["faces"] == []
     mirrored = lines[2]["faces"][0]
     assert abs((512 - mirrored[2]) - lines[0]["faces"][0][0]) < 12
+
+
+def _frames(*images: np.ndarray) -> bytes:
+    return b"".join(
+        face.FRAME_HEADER.pack(im.shape[1], im.shape[0]) + np.ascontiguousarray(im).tobytes()
+        for im in images
+    )
+
+
+def _detect_stdin(data: bytes) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "ldcore.perception", "face", "detect", "-"],
+        input=data,
+        capture_output=True,
+        timeout=300,
+    )
+
+
+def test_frames_on_stdin_get_the_answers_of_the_same_stack(tmp_path, astronaut, coffee):
+    cup = np.full_like(astronaut, 255)
+    cup[:400] = coffee[:, :512]
+    mirrored = np.ascontiguousarray(astronaut[:, ::-1])
+    # A frame of another size between two of the same size: the reused buffer is resized.
+    small = np.ascontiguousarray(astronaut[::2, ::2])
+    np.save(tmp_path / "frames.npy", np.stack([astronaut, cup, mirrored]))
+    r = cli("face", "detect", str(tmp_path / "frames.npy"))
+    assert r.returncode == 0, r.stderr
+    stacked = [json.loads(ln) for ln in r.stdout.splitlines()]
+    s = _detect_stdin(_frames(astronaut, cup, small, mirrored))
+    assert s.returncode == 0, s.stderr
+    streamed = [json.loads(ln) for ln in s.stdout.decode().splitlines()]
+    assert streamed[-1] == {"ok": True, "images": 4}
+    assert [ln["image"] for ln in streamed[:4]] == [0, 1, 2, 3]
+    assert [ln["faces"] for ln in streamed[:2]] == [ln["faces"] for ln in stacked[:2]]
+    assert streamed[3]["faces"] == stacked[2]["faces"]
+    assert streamed[0]["faces"] and not streamed[1]["faces"]
+    (x0, _, x1, _, _) = streamed[2]["faces"][0]  # the half-size copy: the face at half the px
+    assert (
+        abs(x0 - streamed[0]["faces"][0][0] / 2) < 6
+        and abs(x1 - streamed[0]["faces"][0][2] / 2) < 6
+    )
+
+
+def test_a_cut_or_empty_frame_stream_is_bad_input(astronaut):
+    whole = _frames(astronaut)
+    for data, what in (
+        (whole[:-1], "inside frame 0"),
+        (whole + whole[:5], "inside frame 1's header"),
+        (face.FRAME_HEADER.pack(0, 5), "frame 0 is 0 x 5 px"),
+    ):
+        r = _detect_stdin(data)
+        err = r.stderr.decode().strip()
+        assert r.returncode == 2 and what in err and "\n" not in err, (what, err)
+    empty = _detect_stdin(b"")
+    assert empty.returncode == 0 and json.loads(empty.stdout) == {"ok": True, "images": 0}
+
+
+def test_read_frames_fills_one_buffer(astronaut):
+    import io
+
+    frames = list(np.copy(f) for f in face.read_frames(io.BytesIO(_frames(astronaut, astronaut))))
+    assert len(frames) == 2 and all((f == astronaut).all() for f in frames)
+    it = face.read_frames(io.BytesIO(_frames(astronaut, astronaut[:, ::-1].copy())))
+    first = next(it)
+    second = next(it)
+    assert first.base is second.base  # the same buffer, refilled
 
 
 def test_a_missing_model_names_the_fetch_in_one_line(tmp_path, astronaut):

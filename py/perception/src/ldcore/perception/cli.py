@@ -15,9 +15,10 @@
     python -m ldcore.perception chart measure PHOTO --layout LAYOUT.json [--json]
 
 ``face detect`` runs the face detector (:mod:`ldcore.perception.face`) on every image of its
-inputs (an N x H x W x 3 uint8 ``.npy`` stack, image files, or folders of them) in one process
-and prints one JSON line per image, ``{"image": I, "faces": [[x0, y0, x1, y1, score], ...]}``
-(best first, image pixels), then ``{"ok": true, "images": N}``.
+inputs (an N x H x W x 3 uint8 ``.npy`` stack, image files, folders of them, or ``-``: raw RGB
+frames on stdin, :func:`ldcore.perception.face.read_frames`) in one process and prints one
+JSON line per image as soon as it is detected, ``{"image": I, "faces": [[x0, y0, x1, y1,
+score], ...]}`` (best first, image pixels), then ``{"ok": true, "images": N}``.
 
 ``chart`` is the calibration chart's vision (:mod:`ldcore.perception.chart`): the ArUco
 markers' bits ``ld-cli pens chart`` draws, and the pens' colours measured from a photo of
@@ -212,12 +213,14 @@ def _face_images(inputs: Sequence[str]) -> Any:
     """The images of ``face detect``'s inputs, in order (stacks unrolled, folders sorted)."""
     from pathlib import Path
 
-    from .face import read_stack
+    from .face import read_frames, read_stack
     from .loading import load_image
 
     for name in inputs:
         path = Path(name)
-        if path.is_dir():
+        if name == "-":
+            yield from read_frames(sys.stdin.buffer)
+        elif path.is_dir():
             files = sorted(p for p in path.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
             for f in files:
                 yield load_image(f, max_side=0).rgb
@@ -229,20 +232,24 @@ def _face_images(inputs: Sequence[str]) -> Any:
 
 def _face_main(argv: Sequence[str], json_mode: bool) -> int:
     """``face detect INPUT ...``: one JSON line per image."""
-    from .face import detect_faces, model_path
+    from .face import detect_faces, model_path, single_threaded
 
     p = _Parser(prog="python -m ldcore.perception face", json_mode=json_mode)
     sub = p.add_subparsers(dest="cmd", required=True)
     de = sub.add_parser("detect", help="faces in images (one JSON line per image)")
-    de.add_argument("inputs", nargs="+", metavar="INPUT", help=".npy stack, image or folder")
+    de.add_argument(
+        "inputs", nargs="+", metavar="INPUT", help=".npy stack, image, folder, or - (stdin frames)"
+    )
     de.add_argument("--models-dir")
     de.add_argument("--json", action="store_true", help="(the output is always JSON lines)")
     args = p.parse_args(argv)
     model = model_path(args.models_dir)
+    single_threaded()
     count = 0
     for i, rgb in enumerate(_face_images(args.inputs)):
         faces = [[round(v, 2) for v in f[:4]] + [round(f[4], 4)] for f in detect_faces(rgb, model)]
-        print(json.dumps({"image": i, "faces": faces}))
+        # Flushed: a streaming caller waits for each answer.
+        print(json.dumps({"image": i, "faces": faces}), flush=True)
         count += 1
     print(json.dumps({"ok": True, "images": count}), flush=True)
     return 0

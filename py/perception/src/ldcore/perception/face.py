@@ -20,16 +20,26 @@ The pre- and post-processing are MediaPipe's graph options (google-ai-edge/media
 * ``calculators/util/non_max_suppression_calculator.cc``: weighted NMS, IoU > 0.3, the
   score-weighted mean of the overlapping boxes with the top box's score.
 
-cv2.dnn takes the input as NCHW; one image per forward pass (batched outputs come back
-mixed up in OpenCV 5.1). Faces narrower than about 12 % of the image's longer side are
-missed (the model is for faces near the camera).
+cv2.dnn takes the input as NCHW, one image per forward pass: OpenCV 5.1 does run a batch of N,
+but hands back each output head's anchors for all N images in turn (the graph's reshape folds
+the batch into the anchor axis), and a batch is no faster per image (measured on 2 cores: 2.8 ms
+an image at N = 1, 2.9 at 4, 3.1 at 16, 4.3 at 101). A second OpenCV thread is no faster either,
+so the sidecar's ``face detect`` runs OpenCV on one thread (:func:`single_threaded`).
+Faces narrower than about 12 % of the image's longer side are missed (the model is for faces
+near the camera).
+
+``face detect -`` reads the images from stdin as they are painted (:func:`read_frames`, the
+frame format :data:`FRAME_HEADER`), so ``ld-cli eval`` streams its partial paintings while it
+replays the plan.
 """
 
 from __future__ import annotations
 
+import struct
+from collections.abc import Iterator
 from functools import lru_cache
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import cv2
 import numpy as np
@@ -44,6 +54,13 @@ NMS_IOU = 0.3
 ANCHOR_LAYERS = ((8, 2), (16, 6))
 
 Box = tuple[float, float, float, float, float]  # x0, y0, x1, y1 (photo px), score
+
+# A frame of ``face detect -``: this header (width and height in px, little-endian uint32),
+# then height x width x 3 bytes of RGB, row-major. The stream ends where a header would start.
+# ld-cli writes the same (crates/ld-cli/src/perception.rs, ``write_frame``).
+FRAME_HEADER = struct.Struct("<II")
+# Largest frame accepted (px): the Rust side's pixel budget is far below.
+MAX_FRAME_PX = 1 << 28
 
 
 def missing_model_message(models_dir: str | None = None) -> str:
@@ -152,6 +169,47 @@ def detect_many(images: Any, model: str | Path | None = None) -> list[list[Box]]
     """:func:`detect_faces` on each image of ``images`` (an N x H x W x 3 stack or a list)."""
     path = model if model is not None else model_path()
     return [detect_faces(np.asarray(im), path) for im in images]
+
+
+def single_threaded() -> None:
+    """OpenCV on one thread: BlazeFace's forward pass is no faster on two (see the module doc),
+    and ``ld-cli eval`` replays the plan on the other core meanwhile."""
+    cv2.setNumThreads(1)
+
+
+def _read_exactly(stream: BinaryIO, buf: memoryview) -> int:
+    """Fills ``buf`` from ``stream``; the bytes read (fewer only at the end of the stream)."""
+    got = 0
+    while got < len(buf):
+        n = stream.readinto(buf[got:])  # type: ignore[attr-defined]
+        if not n:
+            break
+        got += n
+    return got
+
+
+def read_frames(stream: BinaryIO) -> Iterator[np.ndarray]:
+    """The H x W x 3 uint8 images of a frame stream (:data:`FRAME_HEADER`), read into one buffer
+    reused while the size stays the same: each image is valid until the next is read. A stream
+    cut inside a frame, or a frame of no or too many pixels, is a :class:`BadInputError`."""
+    header = bytearray(FRAME_HEADER.size)
+    buf = np.empty(0, dtype=np.uint8)
+    index = 0
+    while True:
+        got = _read_exactly(stream, memoryview(header))
+        if got == 0:
+            return
+        if got < len(header):
+            raise BadInputError(f"the frame stream ends inside frame {index}'s header")
+        w, h = FRAME_HEADER.unpack(header)
+        if w < 1 or h < 1 or w * h > MAX_FRAME_PX:
+            raise BadInputError(f"frame {index} is {w} x {h} px (needs 1 to {MAX_FRAME_PX} px)")
+        if buf.size != h * w * 3:
+            buf = np.empty(h * w * 3, dtype=np.uint8)
+        if _read_exactly(stream, buf.data) < buf.size:
+            raise BadInputError(f"the frame stream ends inside frame {index} ({w} x {h} px)")
+        yield buf.reshape(h, w, 3)
+        index += 1
 
 
 def read_stack(path: str | Path) -> np.ndarray:
