@@ -99,6 +99,14 @@ fn compare_one(args: &CompareArgs, input: &Path, out: &Path) -> anyhow::Result<V
     let params = args.params();
     params.validate()?;
     let staging = Staging::new(out)?;
+    // Started first: the detector loads while the photo is perceived and the orders planned.
+    let faces = (!args.options.no_face).then(|| {
+        FaceDetector {
+            python: args.perception.python.clone(),
+            models_dir: args.perception.models_dir.clone(),
+        }
+        .start()
+    });
     let scene = input_scene(
         input,
         &staging,
@@ -107,11 +115,20 @@ fn compare_one(args: &CompareArgs, input: &Path, out: &Path) -> anyhow::Result<V
     )?;
     params.validate_for(scene.pixel_count())?;
     let eval = args.options.params(scene.width_px, scene.height_px)?;
-    let detector = FaceDetector {
-        python: args.perception.python.clone(),
-        models_dir: args.perception.models_dir.clone(),
+    // One detector for every order: each order in turn shows it its frames and takes its onset.
+    let faces = std::sync::Mutex::new(faces);
+    let detect = |frames: &ld_core::evaluation::face::FaceFrames| {
+        let mut faces = faces
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let session = faces
+            .as_mut()
+            .ok_or_else(|| anyhow::anyhow!("the face detector was not started"))?;
+        for image in &frames.images {
+            session.show(image.clone());
+        }
+        session.onset(&frames.points)
     };
-    let detect = |frames: &ld_core::evaluation::face::FaceFrames| detector.onset(frames);
     let run = || {
         VARIANTS
             .par_iter()
@@ -132,6 +149,12 @@ fn compare_one(args: &CompareArgs, input: &Path, out: &Path) -> anyhow::Result<V
     } else {
         pool(args.jobs)?.install(run)?
     };
+    if let Some(session) = faces
+        .into_inner()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+    {
+        session.finish()?;
+    }
     let plans: Vec<&ld_core::Plan> = compared.iter().map(|c| &c.painting.plan).collect();
     if !same_strokes(&plans) {
         anyhow::bail!("the orders drew different strokes (a planner bug: please report it)");

@@ -10,7 +10,7 @@ use serde_json::json;
 
 use ld_core::evaluation::{
     DEFAULT_BAND_PX, DEFAULT_EARLY_FRACTION, EvalParams, Evaluation, FaceOnset, FaceStatus,
-    evaluate_for_faces,
+    evaluate_keeping, evaluate_showing_faces,
 };
 use ld_core::plan_io::read_plan_within;
 use ld_core::{Plan, Scene};
@@ -18,7 +18,7 @@ use ld_core::{Plan, Scene};
 use crate::BadInput;
 use crate::batch::{InputKind, Summary, fmt, list_inputs, output_folder, run_jobs};
 use crate::cell_cmd::load_cell;
-use crate::perception::FaceDetector;
+use crate::perception::{FaceDetector, FaceSession};
 
 /// How to measure: shared by `eval` and `compare`.
 #[derive(Debug, Args, Clone)]
@@ -93,40 +93,42 @@ pub struct EvalArgs {
     pub jobs: Option<usize>,
 }
 
-/// Evaluates `plan` against `scene`, with the face onset measured by `detector` unless
-/// `--no-face`; also returns the snapshots at `keep`.
-pub fn evaluate_with_faces(
+/// Evaluates `plan` against `scene`, with the face onset measured by `faces` (a detector
+/// started before the plan was read, shown each partial painting as the replay draws it) or
+/// "not measured" without one (`--no-face`).
+fn evaluate_with_faces(
     plan: &Plan,
     scene: &Scene,
     params: &EvalParams,
-    options: &EvalOptions,
-    detector: &FaceDetector,
-    keep: &[f64],
-) -> anyhow::Result<(Evaluation, Vec<ld_core::evaluation::Snapshot>)> {
-    if options.no_face {
-        let (mut e, shots) = ld_core::evaluation::evaluate_keeping(plan, scene, params, keep)?;
+    faces: Option<FaceSession>,
+) -> anyhow::Result<Evaluation> {
+    let Some(mut session) = faces else {
+        let (mut e, _) = evaluate_keeping(plan, scene, params, &[])?;
         e.face = FaceOnset::not_measured("--no-face");
-        return Ok((e, shots));
-    }
-    let (mut e, shots, frames) = evaluate_for_faces(plan, scene, params, keep)?;
-    e.face = detector.onset(&frames)?;
-    Ok((e, shots))
+        return Ok(e);
+    };
+    let (mut e, _, points) =
+        evaluate_showing_faces(plan, scene, params, &[], &mut |im| session.show(im))?;
+    e.face = session.onset(&points)?;
+    session.finish()?;
+    Ok(e)
 }
 
-/// Evaluates one plan file against one scene file.
+/// Evaluates one plan file against one scene file. The face detector (unless `--no-face`)
+/// starts first, so it loads while the files are read and the plan is replayed.
 pub fn eval_files(
     plan: &Path,
     scene: &Path,
     options: &EvalOptions,
     detector: &FaceDetector,
 ) -> anyhow::Result<(Evaluation, serde_json::Value)> {
+    let faces = (!options.no_face).then(|| detector.start());
     let limits = options.limits.limits();
     let plan_data = in_logged_order(plan, read_plan_within(plan, &limits)?)?;
     let scene_data = Scene::read_npz_within(scene, &limits)?;
     let c = plan_data.meta.canvas;
     let params = options.params(c.width_px, c.height_px)?;
-    let (evaluation, _) =
-        evaluate_with_faces(&plan_data, &scene_data, &params, options, detector, &[])?;
+    let evaluation = evaluate_with_faces(&plan_data, &scene_data, &params, faces)?;
     let mut value = serde_json::to_value(&evaluation)?;
     value["plan"] = plan.display().to_string().into();
     value["scene"] = scene.display().to_string().into();

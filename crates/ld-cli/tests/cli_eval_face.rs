@@ -1,7 +1,9 @@
 //! The face onset through the real `ld-cli` binary, with a fake face detector (a shell script
-//! given as `--python` that answers `face detect STACK` as the sidecar does): the onset is the
-//! start of the last run of finds, a box counts from IoU 0.3 with the photo's face, a photo
-//! without a face and a missing detector say so, and `compare` has a face onset per order.
+//! given as `--python` that answers `face detect -` as the sidecar does: frames on stdin, one
+//! JSON line per frame): the onset is the start of the last run of finds, a box counts from
+//! IoU 0.3 with the photo's face, a photo without a face and a missing detector say so, a
+//! detector that dies, stops early or answers out of turn is a sidecar fault (exit 3, one
+//! line), and `compare` has a face onset per order from one detector process.
 //! (The real detector is tested in py/tests/test_face*.py.)
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
@@ -26,20 +28,42 @@ fn ok(o: &Output) {
     );
 }
 
-/// A fake detector: checks it is shown a `.npy` stack of the photo and 100 partial
-/// paintings of 96 x 80 px, then prints `photo` for image 0 and, for image i ≥ 1,
-/// `box` when `found` (a shell test on `$i`) holds, else no face.
-fn detector(dir: &Path, photo: &str, found: &str, face: &str) -> PathBuf {
+/// A fake `face detect -`: reads 96 x 80 frames from stdin (an 8-byte header of width and
+/// height, little-endian u32, then the RGB bytes), checking each header, and runs `answer`
+/// after each frame with `$i` the frame's place in its evaluation (0 the photo, 1 to 100 the
+/// partial paintings: evaluations come 101 frames each) and `$g` its place in the stream;
+/// prints the summary at the end of the stream, and appends the frames it read to
+/// `fake-python.frames` (a line per process).
+fn streaming(dir: &Path, answer: &str) -> PathBuf {
     fake_interpreter(
         dir,
         &format!(
-            "#!/bin/sh\n[ \"$3 $4\" = \"face detect\" ] || exit 3\n\
-             head -c 128 \"$5\" | grep -q \"'shape': (101, 80, 96, 3)\" || {{ echo 'bad stack' >&2; exit 3; }}\n\
-             echo '{{\"image\": 0, \"faces\": [{photo}]}}'\n\
-             i=1\nwhile [ $i -le 100 ]; do\n\
-               if {found}; then echo \"{{\\\"image\\\": $i, \\\"faces\\\": [{face}]}}\"; \
-               else echo \"{{\\\"image\\\": $i, \\\"faces\\\": []}}\"; fi\n\
-               i=$((i + 1))\ndone\necho '{{\"ok\": true, \"images\": 101}}'\n"
+            "#!/bin/sh\n[ \"$3 $4 $5\" = \"face detect -\" ] || exit 3\ng=0\n\
+             while :; do\n\
+               hdr=$(head -c 8 | od -An -tu4 --endian=little)\n\
+               [ -z \"$hdr\" ] && break\n\
+               set -- $hdr\n\
+               [ \"$1 $2\" = \"96 80\" ] || {{ echo \"bad frame $1 x $2\" >&2; exit 3; }}\n\
+               head -c 23040 > /dev/null\n\
+               i=$((g % 101))\n\
+               {answer}\n\
+               g=$((g + 1))\n\
+             done\n\
+             echo $g >> \"$0.frames\"\n\
+             echo \"{{\\\"ok\\\": true, \\\"images\\\": $g}}\"\n"
+        ),
+    )
+}
+
+/// A fake detector ([`streaming`]) that answers `photo` for the photo and, for painting i,
+/// `face` when `found` (a shell test on `$i`) holds, else no face.
+fn detector(dir: &Path, photo: &str, found: &str, face: &str) -> PathBuf {
+    streaming(
+        dir,
+        &format!(
+            "if [ $i -eq 0 ]; then echo '{{\"image\": '$g', \"faces\": [{photo}]}}'; \
+             elif {found}; then echo '{{\"image\": '$g', \"faces\": [{face}]}}'; \
+             else echo '{{\"image\": '$g', \"faces\": []}}'; fi"
         ),
     )
 }
@@ -202,20 +226,57 @@ fn a_detector_that_prints_garbage_is_a_sidecar_fault() {
         dir.path(),
         "#!/bin/sh\necho '{\"image\": 0, \"faces\": [[1, 2]]}'\necho '{\"ok\": true}'\n",
     );
-    let o = ld_cli(&[
-        "eval",
-        s(&plan),
-        "--scene",
-        s(&scene),
-        "--python",
-        s(&python),
-    ]);
-    assert_eq!(o.status.code(), Some(3));
-    let err = String::from_utf8_lossy(&o.stderr);
+    let err = sidecar_fault(&plan, &scene, &python);
+    assert!(err.contains("bad box"), "{err}");
+}
+
+/// `ld-cli eval` with `python` as the detector: exit 3, and the one stderr line.
+fn sidecar_fault(plan: &Path, scene: &Path, python: &Path) -> String {
+    let o = ld_cli(&["eval", s(plan), "--scene", s(scene), "--python", s(python)]);
+    let err = String::from_utf8_lossy(&o.stderr).trim().to_string();
+    assert_eq!(o.status.code(), Some(3), "{err}");
     assert!(
-        err.contains("perception sidecar") && err.contains("bad box"),
+        err.lines().count() == 1 && err.contains("perception sidecar"),
         "{err}"
     );
+    err
+}
+
+#[test]
+fn a_detector_that_dies_stops_early_or_answers_out_of_turn_is_a_sidecar_fault() {
+    let dir = tempfile::tempdir().unwrap();
+    let (plan, scene) = planned(dir.path());
+    let answer = r#"echo '{"image": '$g', "faces": []}'"#;
+    // Killed by a signal after ten frames.
+    let dies = streaming(
+        dir.path(),
+        &format!("[ $g -eq 10 ] && kill -9 $$\n{answer}"),
+    );
+    let err = sidecar_fault(&plan, &scene, &dies);
+    assert!(err.contains("crashed"), "{err}");
+    // Exits cleanly after fifty answers.
+    let stops = streaming(
+        dir.path(),
+        &format!("[ $g -eq 50 ] && {{ echo '{{\"ok\": true}}'; exit 0; }}\n{answer}"),
+    );
+    let err = sidecar_fault(&plan, &scene, &stops);
+    assert!(err.contains("answered for 50 of 101 images"), "{err}");
+    // Skips an image.
+    let skips = streaming(
+        dir.path(),
+        r#"[ $g -eq 7 ] && g=8
+echo '{"image": '$g', "faces": []}'"#,
+    );
+    let err = sidecar_fault(&plan, &scene, &skips);
+    assert!(err.contains("answered for image 8 where image 7"), "{err}");
+    // Fails with its own error code.
+    let fails = streaming(dir.path(), "echo 'Traceback: boom' >&2; exit 4");
+    let err = sidecar_fault(&plan, &scene, &fails);
+    assert!(err.contains("exit code 4") && err.contains("boom"), "{err}");
+    // Answers every frame but prints no summary.
+    let silent = streaming(dir.path(), &format!("{answer}\n[ $g -eq 100 ] && exit 0"));
+    let err = sidecar_fault(&plan, &scene, &silent);
+    assert!(err.contains("no JSON summary"), "{err}");
 }
 
 #[test]
@@ -285,6 +346,9 @@ fn compare_has_a_face_onset_per_order() {
     let json: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("compare.json")).unwrap()).unwrap();
     assert_eq!(json["evaluations"]["random"]["face"]["face_onset"], 0.4);
+    // One detector process saw every order's photo and 100 paintings.
+    let frames = std::fs::read_to_string(python.with_extension("frames")).unwrap();
+    assert_eq!(frames, "606\n");
     assert!(out.join("progress.png").is_file());
     // Without a detector every order says so.
     let out2 = dir.path().join("cmp2");
