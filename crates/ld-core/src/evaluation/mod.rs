@@ -189,6 +189,10 @@ pub fn evaluate_keeping(
     evaluate_inner(plan, scene, params, keep, None).map(|(e, shots, _)| (e, shots))
 }
 
+/// An evaluation, its kept snapshots and the `(fraction, strokes)` of the partial paintings a
+/// face detector was shown, in drawing order.
+pub type Shown = (Evaluation, Vec<Snapshot>, Vec<(f64, usize)>);
+
 /// What a face detector is shown while the plan is replayed: the photo first, then the partial
 /// painting at each point of [`face::face_counts`], each image the detector's to keep.
 pub type ShowFace<'a> = &'a mut dyn FnMut(RgbImage);
@@ -201,7 +205,7 @@ fn evaluate_inner(
     params: &EvalParams,
     keep: &[f64],
     mut faces: Option<ShowFace<'_>>,
-) -> Result<(Evaluation, Vec<Snapshot>, Vec<(f64, usize)>)> {
+) -> Result<Shown> {
     params.validate()?;
     let (w, h) = (plan.meta.canvas.width_px, plan.meta.canvas.height_px);
     if (w, h) != (scene.width_px, scene.height_px) {
@@ -394,7 +398,7 @@ pub fn evaluate_showing_faces(
     params: &EvalParams,
     keep: &[f64],
     show: ShowFace<'_>,
-) -> Result<(Evaluation, Vec<Snapshot>, Vec<(f64, usize)>)> {
+) -> Result<Shown> {
     evaluate_inner(plan, scene, params, keep, Some(show))
 }
 
