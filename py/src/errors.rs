@@ -216,6 +216,7 @@ pub(crate) fn kin_input(message: impl Into<String>) -> PyErr {
 /// | `Unsafe` | `ScheduleError` (`reason = "unsafe"`; `details`: `what`, `distance_mm`, `required_mm`, `time_s`, `point_m`, `violations`, `rounds`) |
 /// | `Script` | `ScheduleError` (`reason = "script"`; `details`: `file`, `line`) |
 /// | `MotionStrays` | `ScheduleError` (`reason = "motion strays"`, `arm`; `details`: `file`, `line` (a script's) or `step` (an executor program's), `what`, `distance_mm`, `limit_mm`) |
+/// | `OffPath` | `ScheduleError` (`reason = "off path"`, `arm`; `details`: `part`, `window`, `distance_rad`, `limit_rad`) |
 /// | `RunFolder` | `RunFolderError` (`path`: the file) |
 /// | `Write` | `LdIOError` (an `OSError`; `path`) |
 pub(crate) fn sched_err(err: SchedError, path: Option<&std::path::Path>) -> PyErr {
@@ -331,6 +332,19 @@ pub(crate) fn sched_err(err: SchedError, path: Option<&std::path::Path>) -> PyEr
                 details.set_item("distance_mm", *distance_mm)?;
                 details.set_item("limit_mm", *limit_mm)?;
                 schedule_error("motion strays", Some(arm))?
+            }
+            SchedError::OffPath {
+                arm,
+                part,
+                window,
+                distance_rad,
+                limit_rad,
+            } => {
+                details.set_item("part", *part)?;
+                details.set_item("window", *window)?;
+                details.set_item("distance_rad", *distance_rad)?;
+                details.set_item("limit_rad", *limit_rad)?;
+                schedule_error("off path", Some(arm))?
             }
             SchedError::RunFolder { file, .. } => {
                 kwargs.set_item("path", file)?;

@@ -2,7 +2,9 @@
 //! (summary, per-stroke arrays, per-arm [`ArmTimeline`]s of joint samples, run.mcap,
 //! URScript, the executor's programs), the same run `ld-cli run` makes; and
 //! `read_run_programs(run_dir, cell=None)`, the executor's programs a run folder holds; and
-//! `body_distance(left_q, right_q, cell=None)`, how far apart the arms' bodies are.
+//! `body_distance(left_q, right_q, cell=None)`, how far apart the arms' bodies are; and
+//! `urscript_resume(part_text, window, actual_q, cell=None)`, the scripts route's resume
+//! inside a part.
 //!
 //! The parameters are `ld_sched::RunParams` flattened, with the same names and defaults:
 //! `centre_band_mm`, `clearance_mm` (scheduler), `arm_margin_mm`, `table_margin_mm`,
@@ -754,6 +756,43 @@ fn body_distance<'py>(
     Ok(d_mm.into_pyobject(py)?.into_any())
 }
 
+/// The resume of a URScript part inside it (`ld_sched::urscript::resume`): the part's text
+/// (as it ships), the arm's count of finished windows (`window`) and its actual joints
+/// (`actual_q`, (6,) rad), in `cell` (default: `Cell.default()`) → a dict: `text` (the resume
+/// part: its hello entering at `window`, its position check where that window starts, the
+/// rest of the part), `recovery` (a program that takes the arm from `actual_q` back along the
+/// window's path to its start), `start_q` (that start, the joints the recovery ends at) and
+/// `distance_rad` (how far the arm stood from the path). `ScheduleError` (`reason = "off
+/// path"`) when the arm stands farther than 0.02 rad from every point of the path, (`reason =
+/// "script"`) for a text the motion model does not read or a window the part does not hold;
+/// `KinematicsInputError` for `actual_q` not six finite numbers.
+#[pyfunction]
+#[pyo3(signature = (part_text, window, actual_q, cell=None))]
+fn urscript_resume<'py>(
+    py: Python<'py>,
+    part_text: &str,
+    window: usize,
+    actual_q: Floats<'py>,
+    cell: Option<&Bound<'py, Cell>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let (rows, many) = joint_rows_of(&actual_q, "actual_q")?;
+    let q = match (rows.first(), many) {
+        (Some(q), None) => *q,
+        _ => return Err(kin_input("actual_q must be one joint vector (6,)")),
+    };
+    let placement = place(py, cell)?;
+    let text = part_text.to_owned();
+    let r = py
+        .detach(|| ld_sched::urscript::resume(&placement, &text, window, q))
+        .map_err(|e| sched_err(e, None))?;
+    let d = PyDict::new(py);
+    d.set_item("text", r.text)?;
+    d.set_item("recovery", r.recovery)?;
+    d.set_item("start_q", r.start_q.to_vec())?;
+    d.set_item("distance_rad", r.distance_rad)?;
+    Ok(d)
+}
+
 /// Adds the scheduling function and classes to the module.
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Schedule>()?;
@@ -762,5 +801,6 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(default_schedule_params, m)?)?;
     m.add_function(wrap_pyfunction!(read_run_programs, m)?)?;
     m.add_function(wrap_pyfunction!(body_distance, m)?)?;
+    m.add_function(wrap_pyfunction!(urscript_resume, m)?)?;
     Ok(())
 }

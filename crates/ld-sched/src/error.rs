@@ -169,6 +169,23 @@ pub enum SchedError {
         /// How far it may (mm).
         limit_mm: f64,
     },
+    /// A resume inside a part ([`crate::urscript::resume`]): the arm stands farther from
+    /// every point of the path of the window it stopped in than it may.
+    #[error(
+        "the {arm} arm was moved off its path: {distance_rad:.3} rad from every point of part {part}'s path after window {window} (at most {limit_rad} rad): jog it back onto that path (the moves after its ld_sync({window}, …)), then resume again"
+    )]
+    OffPath {
+        /// `left` or `right`.
+        arm: String,
+        /// The part (1-based).
+        part: usize,
+        /// The arm's count of finished windows.
+        window: usize,
+        /// How far the nearest point of the path is (rad, the largest joint difference).
+        distance_rad: f64,
+        /// How far it may be (rad).
+        limit_rad: f64,
+    },
     /// Writing an output (run.mcap, a script) failed.
     #[error("writing {what}: {reason}")]
     Write {

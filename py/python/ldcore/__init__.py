@@ -85,6 +85,7 @@ if TYPE_CHECKING:
     from ._ldcore import schedule as schedule
     from ._ldcore import ssim as ssim
     from ._ldcore import ur5e as ur5e
+    from ._ldcore import urscript_resume as urscript_resume
 
 # ldcore.perception lives in its own distribution. Installed into the same site-packages it is
 # an ordinary subpackage; anywhere else on sys.path (an editable install's .pth entry, another
@@ -118,6 +119,7 @@ _NATIVE = (
     "schedule",
     "ssim",
     "ur5e",
+    "urscript_resume",
 )
 
 __all__ = [*_NATIVE, *_errors.__all__, "__version__"]

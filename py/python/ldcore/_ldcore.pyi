@@ -37,6 +37,7 @@ __all__ = [
     "schedule",
     "ssim",
     "ur5e",
+    "urscript_resume",
 ]
 
 __version__: Final[str]
@@ -341,6 +342,9 @@ def read_run_programs(
 def body_distance(
     left_q: ArrayLike, right_q: ArrayLike, cell: Cell | None = None
 ) -> float | NDArray[np.float64]: ...
+def urscript_resume(
+    part_text: str, window: int, actual_q: ArrayLike, cell: Cell | None = None
+) -> dict[str, Any]: ...
 
 # Order quality (py/src/evaluation.rs): the dict `ld-cli eval --json` prints; docs/evaluation.md
 # lists every key.

@@ -634,3 +634,47 @@ pub fn check_arm(placement: &Placement, arm: &ArmTimeline, programs: &[ProgramPa
         refused,
     }
 }
+
+/// The largest body deviation (m) of the states of `path`'s pieces from the path through
+/// `along` (joint-linear between its states, as [`Verified`] measures against the planned
+/// states): how far a path that retraces another strays from it.
+#[cfg(test)]
+pub(crate) fn retrace_deviation_m(
+    placement: &Placement,
+    side: Side,
+    along: &[Joints],
+    path: &ControllerPath,
+) -> f64 {
+    let points = BodyPoints::new(placement, side);
+    let pts: Vec<Vec<Vector3<f64>>> = along.iter().map(|q| points.at(placement, q)).collect();
+    let between = |q: &Joints, p: &[Vector3<f64>], a: usize| -> f64 {
+        let (qa, qb) = (along[a], along[a + 1]);
+        let d: Joints = std::array::from_fn(|j| qb[j] - qa[j]);
+        let len2: f64 = d.iter().map(|x| x * x).sum();
+        if len2 <= 0.0 {
+            return deviation_m(p, &pts[a]);
+        }
+        let s = ((0..JOINTS).map(|j| (q[j] - qa[j]) * d[j]).sum::<f64>() / len2).clamp(0.0, 1.0);
+        let qs: Joints = std::array::from_fn(|j| qa[j] + d[j] * s);
+        deviation_m(p, &points.at(placement, &qs))
+    };
+    let mut worst: f64 = 0.0;
+    for q in path.pieces.iter().flat_map(|p| p.q.iter()) {
+        let p = points.at(placement, q);
+        let near: Vec<f64> = pts.iter().map(|s| deviation_m(&p, s)).collect();
+        let best = near.iter().copied().fold(f64::INFINITY, f64::min);
+        let mut d = best;
+        for (i, &di) in near.iter().enumerate() {
+            if di > 2.0 * best + 1e-9 {
+                continue;
+            }
+            for a in [i.wrapping_sub(1), i] {
+                if a != usize::MAX && a + 1 < along.len() {
+                    d = d.min(between(q, &p, a));
+                }
+            }
+        }
+        worst = worst.max(d);
+    }
+    worst
+}

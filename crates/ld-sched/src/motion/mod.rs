@@ -23,6 +23,8 @@ mod tests;
 
 pub use blend::{BLEND_SHARE, blend_radius};
 pub use body_points::{BodyPoints, deviation_m};
+#[cfg(test)]
+pub(crate) use check::retrace_deviation_m;
 pub use check::{
     ANCHOR_RAD, ArmMotion, DEVIATION_LIMIT_MM, Figures, PEN_DOWN_LIMIT_MM, Place, ProgramPath,
     Refusal, check_arm,

@@ -72,6 +72,25 @@ pub(super) fn payload_line(tcp: &Pose, holding_pen: bool) -> String {
     )
 }
 
+/// The tool as a program sets it before it moves: the TCP (`set_tcp`), the gripper
+/// (`set_tool_digital_out`, closed: holding a pen, `closed_note` its comment) and the payload
+/// to match ([`payload_line`]).
+pub(super) fn tool_lines(s: &mut String, tcp: &Pose, closed: bool, closed_note: &str) {
+    let _ = writeln!(s, "  set_tcp({})", pose_str(tcp));
+    if closed {
+        let _ = writeln!(
+            s,
+            "  set_tool_digital_out(0, True)  # gripper closed: {closed_note}"
+        );
+    } else {
+        let _ = writeln!(
+            s,
+            "  set_tool_digital_out(0, False)  # gripper open: no pen"
+        );
+    }
+    let _ = writeln!(s, "{}", payload_line(tcp, closed));
+}
+
 /// One arm's program being written: the text so far, and the sync points not yet called.
 pub(super) struct Program<'a> {
     s: String,
@@ -206,11 +225,7 @@ impl<'a> Program<'a> {
     /// The TCP, the gripper open and the move to the start (the first lines of the body).
     fn start(&mut self) {
         let tcp = self.pa.model.geometry().dh6_from_tool0 * self.pa.tool0_from_tip;
-        self.line(format_args!("  set_tcp({})", pose_str(&tcp)));
-        self.line(format_args!(
-            "  set_tool_digital_out(0, False)  # gripper open: no pen"
-        ));
-        self.line(format_args!("{}", payload_line(&tcp, false)));
+        tool_lines(&mut self.s, &tcp, false, "");
         let (q0, accel, v) = (self.arm.q0, self.accel, self.limits.velocity_rad_s[0] * 0.5);
         self.line(format_args!(
             "  movej({}, a={accel:.3}, v={v:.3})  # start: parked above the rack",

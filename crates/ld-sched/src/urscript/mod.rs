@@ -46,8 +46,10 @@
 //! The modules: `ids` (the coordinator's address, the run id, the plan hash), `body` (the
 //! statement builder: each arm's program body from its timeline), `pen_down` and `pen_up`
 //! (the waypoints and blends), `straight` (straight runs
-//! merged into one move), `text` (the program around a body, [`programs`]) and `parts` (the
-//! parts and their manifest, [`program_parts`]).
+//! merged into one move), `text` (the program around a body, [`programs`]), `parts` (the
+//! parts and their manifest, [`program_parts`]) and `resume` (the resume inside a part: a
+//! recovery program back along the path the arm stopped on, and the part entered at that
+//! window, [`resume()`]).
 
 #[cfg(test)]
 mod check;
@@ -57,11 +59,14 @@ mod ids;
 mod parts;
 mod pen_down;
 mod pen_up;
+mod resume;
 mod straight;
 #[cfg(test)]
 pub(crate) mod tests;
 #[cfg(test)]
 mod tests_parts;
+#[cfg(test)]
+mod tests_resume;
 mod text;
 
 pub use ids::{RunId, SyncTarget, fnv1a64};
@@ -71,6 +76,7 @@ pub use parts::{
 };
 #[cfg(test)]
 pub(crate) use pen_up::piece_corners as pen_up_corners;
+pub use resume::{OFF_PATH_RAD, Resume, resume};
 #[cfg(test)]
 pub(crate) use text::fixed_step_programs;
 pub use text::{

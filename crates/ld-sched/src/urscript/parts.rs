@@ -11,7 +11,7 @@ use crate::error::{Result, SchedError};
 use crate::program::{ProgramParams, payload_cog_m};
 use crate::timeline::Timeline;
 
-use super::body::{Body, Cut, joints_str, payload_line, pose_str, pose_str_near, program_bodies};
+use super::body::{Body, Cut, joints_str, pose_str_near, program_bodies, tool_lines};
 use super::ids::{RunId, SyncTarget, fnv1a64, plan_hash};
 use super::text::{HANDSHAKE_PROTOCOL, PartOf, line, wrap};
 
@@ -299,20 +299,12 @@ fn resume(s: &mut String, body: &Body, c: &Cut, n: usize) {
         "  # continues where part {} ended (the arm at rest there)",
         n - 1
     );
-    line!(s, "  set_tcp({})", pose_str(&body.tcp));
-    if c.gripper {
-        line!(
-            s,
-            "  set_tool_digital_out(0, True)  # gripper closed: the pen part {} held",
-            n - 1
-        );
-    } else {
-        line!(
-            s,
-            "  set_tool_digital_out(0, False)  # gripper open: no pen"
-        );
-    }
-    line!(s, "{}", payload_line(&body.tcp, c.gripper));
+    tool_lines(
+        s,
+        &body.tcp,
+        c.gripper,
+        &format!("the pen part {} held", n - 1),
+    );
     line!(
         s,
         "  movej(get_inverse_kin({}, qnear={}), a={:.3}, v={:.3})  # where part {} ended",

@@ -159,13 +159,7 @@ fn halt_send_and_sync(s: &mut String) {
     line!(s, "  global ld_fault = False");
     line!(s, "  global ld_linked = False");
     line!(s, "  global ld_waiting = False");
-    line!(s, "  def ld_halt(why):");
-    line!(
-        s,
-        "    popup(str_cat(\"layered-depth: \", why), title=\"layered-depth\", error=True)"
-    );
-    line!(s, "    halt");
-    line!(s, "  end");
+    halt_def(s);
     // socket_send_line returns whether the send succeeded (URScript manual, socket_send_line)
     line!(s, "  def ld_send(text):");
     line!(s, "    if not socket_send_line(text, \"ld\"):");
@@ -191,6 +185,17 @@ fn halt_send_and_sync(s: &mut String) {
     line!(s, "      sync()");
     line!(s, "    end");
     line!(s, "    ld_waiting = False");
+    line!(s, "  end");
+}
+
+/// `ld_halt(why)`: a popup naming the program's trouble, and halt.
+fn halt_def(s: &mut String) {
+    line!(s, "  def ld_halt(why):");
+    line!(
+        s,
+        "    popup(str_cat(\"layered-depth: \", why), title=\"layered-depth\", error=True)"
+    );
+    line!(s, "    halt");
     line!(s, "  end");
 }
 
@@ -306,13 +311,15 @@ fn link_thread(s: &mut String) {
     line!(s, "  end");
 }
 
+/// The first line of the hello ([`hello`]): where the handshake's own code ends and a part's
+/// hello begins.
+pub(super) const HELLO_FIRST_LINE: &str =
+    "  if not socket_open(LD_SYNC_HOST, LD_SYNC_PORT, \"ld\"):";
+
 /// The sync channel and its hello (`hello <arm> <run id> <plan hash> <part> <entry>`, answered
 /// `(0)`), the position check at `start_q`, and the `ld_link` thread started and linked.
-fn hello(s: &mut String, start_q: &Joints) {
-    line!(
-        s,
-        "  if not socket_open(LD_SYNC_HOST, LD_SYNC_PORT, \"ld\"):"
-    );
+pub(super) fn hello(s: &mut String, start_q: &Joints) {
+    line!(s, "{HELLO_FIRST_LINE}");
     line!(
         s,
         "    ld_halt(str_cat(\"no handshake coordinator at \", LD_SYNC_HOST))"
@@ -338,6 +345,41 @@ fn hello(s: &mut String, start_q: &Joints) {
     line!(s, "  while not ld_linked:");
     line!(s, "    sync()");
     line!(s, "  end");
+}
+
+/// A recovery program of `side`'s arm (`<arm>_recovery_<part>`): the notes, `LD_ARM` and
+/// `LD_PART` (the popup names them), `ld_halt` and the position check at `start_q` (where
+/// the arm stopped) before `body`. No handshake: it runs before the coordinator takes the
+/// resumed parts, the other arm standing meanwhile.
+pub(super) fn recovery_program(
+    side: Side,
+    part: usize,
+    window: usize,
+    start_q: &Joints,
+    body: &str,
+) -> String {
+    let mut s = String::with_capacity(body.len() + 2048);
+    line!(s, "def {}_recovery_{part:03}():", side.name());
+    line!(
+        s,
+        "  # layered-depth: the {side} arm's recovery: back along the path it stopped on (part"
+    );
+    line!(
+        s,
+        "  # {part}, after window {window}) to where that window starts. Run it while the other arm stands."
+    );
+    line!(s, "  LD_ARM = \"{}\"", side.name());
+    line!(s, "  LD_PART = {part}");
+    halt_def(&mut s);
+    position_check(&mut s);
+    line!(
+        s,
+        "  ld_at({})  # where the arm stopped: nothing moves unless it is still there",
+        joints_str(start_q)
+    );
+    s.push_str(body);
+    line!(s, "end");
+    s
 }
 
 /// `part …` (or `bye` after the last part), the link thread stopped, both connections closed
