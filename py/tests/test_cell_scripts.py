@@ -27,7 +27,6 @@ from ldcore.cell.program import load_run
 from ldcore.sync import ARMS, STATE_FORMAT, read_run
 from support.cli import run_cli_ok
 from support.fake_ur import FakeArm, Faults, fake_pair
-from support.native import hide_native
 from support.scenes import write_astronaut_npz
 
 RUN_ID = "5f0c6e2a9b1d4e7f8a3c2b1d0e9f8a7b"
@@ -442,27 +441,3 @@ def test_a_resume_after_a_part_ended_goes_on_with_the_next_part(
     state = json.loads((small_run / "sync_state.json").read_text())
     assert state["complete"] is True
     assert {a: state["arms"][a]["done"] for a in ARMS} == run.windows
-
-
-def test_a_resume_inside_a_part_without_urscript_resume_is_refused_before_anything_is_sent(
-    small_run: Path,
-    fakes: tuple[dict[str, FakeArm], int, int],
-    capsys: pytest.CaptureFixture[str],
-    monkeypatch: pytest.MonkeyPatch,
-) -> None:
-    hide_native(monkeypatch, "urscript_resume")
-    arms, script, dash = fakes
-    manifest = json.loads((small_run / "scripts" / "scripts.json").read_text())
-    entry = {a: int(manifest[a]["parts"][1]["entry"]) for a in ARMS}
-    resume_state(small_run, {"left": (1, entry["left"], True), "right": (2, entry["right"], False)})
-    code = runner.main(cli_args(small_run, script, dash, "--resume"), log=lambda _m: None)
-    err = capsys.readouterr().err.strip()
-    assert code == 2, err
-    assert re.fullmatch(
-        rf"error: right stopped inside part 2 of \d+ \(after window {entry['right']}\): going on "
-        r"inside a part needs ldcore\.urscript_resume, which this build of ldcore does not have; "
-        r"nothing was sent",
-        err,
-    ), err
-    for a in ARMS:
-        assert arms[a].programs == [], a

@@ -172,7 +172,7 @@ pub enum SchedError {
     /// A resume inside a part ([`crate::urscript::resume`]): the arm stands farther from
     /// every point of the path of the window it stopped in than it may.
     #[error(
-        "the {arm} arm was moved off its path: {distance_rad:.3} rad from every point of part {part}'s path after window {window} (at most {limit_rad} rad): jog it back onto that path (the moves after its ld_sync({window}, …)), then resume again"
+        "the {arm} arm was moved off its path: {distance_rad:.3} rad from every point of part {part}'s path after window {window} (at most {limit_rad} rad): jog it back onto that path, then resume again"
     )]
     OffPath {
         /// `left` or `right`.

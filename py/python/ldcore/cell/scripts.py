@@ -40,8 +40,9 @@ and followed to its end (the arm back along its verified path to where that wind
 the other arm stands), then the coordinator starts from the state file (``--resume``) and both
 arms go on: the resume part (its position check at the window's start, a hello entering at
 that count, the rest of the part) and the parts after it. An arm whose part had ended goes
-on with the next part. A native module without ``ldcore.urscript_resume`` cannot resume an
-arm inside a part: that resume is refused (exit 2) before anything is sent.
+on with the next part. An arm that stands farther than 0.02 rad from every point of the path
+it stopped on (jogged away) is refused (exit 2, one line naming the arm, the part, the window
+and the distance) before anything is sent.
 
 Standard library only, but for ``--resume`` inside a part (the native module). Tested against fake
 controllers (``py/tests/support/fake_ur.py``), never on URSim or a controller.
@@ -206,6 +207,7 @@ class Secondary:
         self.program_running = False
         self.closed: str | None = None
         self.updated = threading.Condition()
+        self._states = 0  # joint states received
         self._thread = threading.Thread(target=self._read, daemon=True)
         self._thread.start()
 
@@ -246,6 +248,7 @@ class Secondary:
                 q = tuple(struct.unpack_from(">d", sub, j * 41)[0] for j in range(6))
                 with self.updated:
                     self.q = q
+                    self._states += 1
                     self.updated.notify_all()
             pos += size
 
@@ -261,6 +264,14 @@ class Secondary:
             if self.q is None:
                 raise RunnerError(f"{self.host}: no joint state from the secondary interface")
             return self.q
+
+    def next_joints(self, timeout_s: float = 2.0) -> tuple[float, ...]:
+        """The arm's actual joints from a joint state that arrives after the call (the stream
+        comes every 100 ms: what came before may be from before the last motion ended)."""
+        with self.updated:
+            n = self._states
+            self.updated.wait_for(lambda: self._states > n or self.closed, timeout_s)
+        return self.joints()
 
     def send_program(self, text: str) -> None:
         data = text.encode("latin-1")
@@ -425,10 +436,15 @@ def recover(
         if seen and not running:
             break
         waited = time.monotonic() - t0
+        if not seen and waited > runner.start_timeout_s and _near(runner, arm, target_q):
+            # a short recovery (a few millimetres, or none at a sync point) can end between
+            # two polls: the arm where it must be is what counts
+            runner.log(f"{arm}: recovery program never seen playing, the arm is there")
+            break
         if (not seen and waited > runner.start_timeout_s) or waited > timeout_s:
             raise runner.fail(f"{arm} recovery program: did not {'end' if seen else 'start'}")
         time.sleep(runner.poll_s)
-    q = runner.sec[arm].joints()
+    q = runner.sec[arm].next_joints()
     off = [j + 1 for j, (x, y) in enumerate(zip(q, target_q, strict=True)) if abs(x - y) > AT_RAD]
     if off:
         raise runner.fail(
@@ -439,14 +455,21 @@ def recover(
     runner.log(f"{arm}: back at the start of the window it resumes")
 
 
+def _near(runner: Runner, arm: Arm, target_q: Sequence[float]) -> bool:
+    """``arm``'s actual joints are within ``AT_RAD`` of ``target_q``."""
+    q = runner.sec[arm].next_joints()
+    return all(abs(x - y) <= AT_RAD for x, y in zip(q, target_q, strict=True))
+
+
 def resume_queues(
     parts: dict[Arm, list[Part]],
     state: dict[Arm, ArmProgress],
     joints: dict[Arm, tuple[float, ...]],
 ) -> tuple[dict[Arm, list[Program]], dict[Arm, tuple[str, tuple[float, ...]]]]:
     """What each arm runs on a resume from ``state``: its programs, and (an arm stopped in
-    the middle of a part) its recovery program and the joints it must end at; ``ValueError``
-    for an arm in the middle of a part when the native module has no ``urscript_resume``."""
+    the middle of a part) its recovery program and the joints it must end at, from
+    ``ldcore.urscript_resume`` (``ScheduleError`` for an arm moved off its path);
+    ``ValueError`` for an arm in the middle of a part without the native module."""
     queues: dict[Arm, list[Program]] = {}
     recoveries: dict[Arm, tuple[str, tuple[float, ...]]] = {}
     for arm in ARMS:
@@ -457,16 +480,14 @@ def resume_queues(
         first = a.part + 1 if a.part == 0 or a.ended else a.part
         queues[arm] = [part_program(p) for p in own[first - 1 :]]
         if first == a.part and not a.ended:
-            import ldcore
-
             part = own[a.part - 1]
-            urscript_resume = getattr(ldcore, "urscript_resume", None)
-            if urscript_resume is None:
+            try:
+                from ldcore import urscript_resume
+            except ImportError as e:
                 raise ValueError(
                     f"{arm} stopped inside part {part.number} of {part.of} (after window "
-                    f"{a.done}): going on inside a part needs ldcore.urscript_resume, which "
-                    "this build of ldcore does not have; nothing was sent"
-                )
+                    f"{a.done}): {e}; nothing was sent"
+                ) from None
             r = urscript_resume(part.text(), a.done, list(joints[arm]))
             label = f"part {part.number} of {part.of} from window {a.done} (a resume)"
             queues[arm][0] = Program(label, r["text"], part.number)
