@@ -19,7 +19,7 @@ use crate::timeline::{Activity, ArmTimeline, RackStep, Segment, Timeline};
 
 use super::pen_down::pen_down_waypoints;
 use super::pen_up::{JOINT_BLEND_M, fit_blends, pen_up_waypoints, piece_corners};
-use super::straight::{Stmt, merge_straight, stop_at_syncs};
+use super::straight::{Stmt, stop_at_syncs};
 
 /// A pose as URScript: `p[x, y, z, rx, ry, rz]` (m, rotation vector in rad).
 pub(super) fn pose_str(p: &Pose) -> String {
@@ -102,9 +102,6 @@ pub(super) struct Program<'a> {
     limits: TimingLimits,
     /// Joint acceleration of every `movej` (rad/s²): the lowest joint limit.
     accel: f64,
-    /// Straight runs of descent, approach and lift pieces become one `movel` (always, but
-    /// for the tests' before/after figures).
-    straight: bool,
     /// The fixed-step rule (a pen-down waypoint every 2 mm, a pen-up one every 0.05 rad
     /// or 20 mm, fixed blends, rotation vectors as they come): for the tests' break-check.
     #[cfg(test)]
@@ -174,7 +171,6 @@ impl<'a> Program<'a> {
             dh0_from_root: pa.model.geometry().root_from_dh0.inverse(),
             limits,
             accel,
-            straight: true,
             #[cfg(test)]
             fixed_step: false,
             kin: ControllerKin::with_pen(placement, side),
@@ -287,10 +283,9 @@ impl<'a> Program<'a> {
     /// The motion of segment `si`: `movel` through the pen-down waypoints, `movej` through
     /// the pen-up ones, the sync points inside it at the samples where their windows start.
     ///
-    /// A straight run of descent, approach or lift pieces at one speed is one `movel`
-    /// ([`merge_straight`]), and the move before a sync point stops there (`r=0`,
-    /// [`stop_at_syncs`]): the controller runs the statement after a blended move as soon as
-    /// the robot enters the blend radius, which would report the window done early.
+    /// The move before a sync point stops there (`r=0`, [`stop_at_syncs`]): the controller
+    /// runs the statement after a blended move as soon as the robot enters the blend radius,
+    /// which would report the window done early.
     fn motion(&mut self, si: usize, seg: &Segment, tp: &TimedPath) {
         let inner: Vec<(f64, SyncPoint)> = self.points[self.next_point..]
             .iter()
@@ -301,10 +296,6 @@ impl<'a> Program<'a> {
         let mut stmts = self.waypoints(tp, inner);
         let samples = &tp.path.samples;
         let q_from = samples.first().map_or(self.arm.q0, |x| x.q);
-        let from = self.tip_pose(&q_from);
-        if self.straight {
-            stmts = merge_straight(from, stmts);
-        }
         stop_at_syncs(&mut stmts);
         if !self.fixed_step() {
             fit_blends(&self.kin, &self.body_points, q_from, &mut stmts);
@@ -581,14 +572,9 @@ fn highest_joint_speed(tp: &TimedPath) -> f64 {
     vmax
 }
 
-/// Both arms' program bodies (their motion and sync calls, with the places they may be cut),
-/// straight runs merged or not (`straight`).
-pub(super) fn program_bodies(
-    placement: &Placement,
-    timeline: &Timeline,
-    straight: bool,
-) -> PerArm<Body> {
-    bodies_by(placement, timeline, &|prog| prog.straight = straight)
+/// Both arms' program bodies (their motion and sync calls, with the places they may be cut).
+pub(super) fn program_bodies(placement: &Placement, timeline: &Timeline) -> PerArm<Body> {
+    bodies_by(placement, timeline, &|_| {})
 }
 
 /// Both arms' program bodies by the fixed-step rule (a pen-down waypoint every 2 mm, a pen-up

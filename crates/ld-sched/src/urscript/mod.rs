@@ -5,8 +5,8 @@
 //! the TCP (`set_tcp`). Pen-down parts of a stroke (descend, approach, draw, lift) become
 //! `movel` through the path's waypoints at the phase's pen-tip speed (draw, approach or travel
 //! speed, m/s) with a small blend: each phase's path through the waypoints of `pen_down`
-//! (Douglas–Peucker with a bound on the whole body), each straight descent, approach and lift
-//! as one `movel` (its pieces collinear within 0.01 mm); pen-up moves become `movej` through joint waypoints at the
+//! (Douglas–Peucker with a bound on the whole body: a straight descent, approach or lift is
+//! one `movel`); pen-up moves become `movej` through joint waypoints at the
 //! highest joint speed the timed path uses (rad/s) and the cell's joint acceleration, the last
 //! one of a move to above a rack slot or a stroke's start (and the first move of every part
 //! after the first) as `movej(get_inverse_kin(pose, qnear=joints))`: the controller reads
@@ -45,9 +45,9 @@
 //!
 //! The modules: `ids` (the coordinator's address, the run id, the plan hash), `body` (the
 //! statement builder: each arm's program body from its timeline), `pen_down` and `pen_up`
-//! (the waypoints and blends), `straight` (straight runs
-//! merged into one move), `text` (the program around a body, [`programs`]), `parts` (the
-//! parts and their manifest, [`program_parts`]) and `resume` (the resume inside a part: a
+//! (the waypoints and blends), `straight` (the statements before they are written, the stop
+//! before a sync point), `text` (the program around a body, [`programs`]), `parts` (the parts
+//! and their manifest, [`program_parts`]) and `resume` (the resume inside a part: a
 //! recovery program back along the path the arm stopped on, and the part entered at that
 //! window, [`resume()`]).
 

@@ -198,7 +198,7 @@ pub(super) fn program_parts_with(
     run_id: RunId,
     max_moves: usize,
 ) -> ScriptParts {
-    let bodies = program_bodies(placement, timeline, true);
+    let bodies = program_bodies(placement, timeline);
     let hash = plan_hash(bodies.as_ref().map(|b| b.text.as_str()));
     let arms = PerArm::from_fn(|side| {
         let body = &bodies[side];

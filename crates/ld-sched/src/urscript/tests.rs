@@ -1,12 +1,11 @@
 //! Tests of the whole programs: the ids and the plan hash they carry, their grammar, the
 //! moves through the controller's inverse kinematics, the blends before sync points and the
-//! straight runs merged; and the fixtures the parts' tests share ([`both`], [`ID`]).
+//! straight descents and lifts as one move each; and the fixtures the parts' tests share ([`both`], [`ID`]).
 
 use ld_kin::{JOINTS, PerArm, Phase, Pose, Side};
 
 use super::check;
-use super::straight::{Stmt, merge_straight, stop_at_syncs};
-use super::text::programs_with;
+use super::straight::{Stmt, stop_at_syncs};
 use super::*;
 use crate::handshake::SyncPoint;
 use crate::moves::GRIP_S;
@@ -371,16 +370,9 @@ fn straight_descents_and_lifts_are_one_move_each() {
     let (p, tl) = (placement(), &scheduled().schedule.timeline);
     let sync = SyncTarget::default();
     let after = programs(p, tl, &sync, ID);
-    let before = programs_with(p, tl, &sync, ID, false);
     for side in Side::BOTH {
-        let count = |text: &str| check::check(text).map(|s| s.motions).unwrap_or(0);
-        let (b, a) = (count(&before[side]), count(&after[side]));
-        println!(
-            "{side}: {b} moves before, {a} after ({:.2}×)",
-            b as f64 / a.max(1) as f64
-        );
-        // (the pen-down waypoints leave out what lies on one straight move already)
-        assert!(a > 0 && a <= b, "{side}: {b} → {a}");
+        let a = check::check(&after[side]).map(|s| s.motions).unwrap_or(0);
+        assert!(a > 0, "{side}");
         // per stroke: one descent, one approach and one lift (travel and approach speed
         // movels), each cut once more at most by every sync point inside the stroke
         let limits = p.timing_limits(side);
@@ -452,36 +444,8 @@ fn piece(z_mm: f64, x_mm: f64, phase: Phase, v: f64) -> Stmt {
 }
 
 #[test]
-fn merging_keeps_bends_speeds_sync_points_and_strokes() {
-    let from = Pose::translation(0.0, 0.0, 0.02);
+fn the_move_before_a_sync_point_stops_there() {
     let down = |z: f64| piece(z, 0.0, Phase::Descend, 0.15);
-    // a straight descent in 2 mm pieces: one move to its end, with the last blend
-    let mut pieces: Vec<Stmt> = (1..=9).map(|k| down(20.0 - 2.0 * f64::from(k))).collect();
-    if let Some(r) = pieces.last_mut().and_then(Stmt::blend_mut) {
-        *r = 0.0;
-    }
-    let merged = merge_straight(from, pieces.clone());
-    assert_eq!(
-        merged,
-        [down(2.0)].map(|mut s| {
-            if let Some(r) = s.blend_mut() {
-                *r = 0.0;
-            }
-            s
-        })
-    );
-    // 0.02 mm off the line at the middle: kept apart there
-    pieces[4] = piece(10.0, 0.02, Phase::Descend, 0.15);
-    let bent = merge_straight(from, pieces.clone());
-    assert!(bent.len() >= 3, "{bent:?}");
-    assert!(bent.contains(&pieces[4]) && bent.last() == pieces.last());
-    // 0.005 mm off: still straight
-    pieces[4] = piece(10.0, 0.005, Phase::Descend, 0.15);
-    assert_eq!(merge_straight(from, pieces.clone()).len(), 1);
-    // going back along the line is not straight on
-    let back = vec![down(16.0), down(18.0), down(14.0)];
-    assert_eq!(merge_straight(from, back).len(), 3);
-    // another speed, a sync point, a stroke: runs end there, strokes keep their points
     let sp = SyncPoint {
         window: 1,
         segment: 0,
@@ -489,20 +453,13 @@ fn merging_keeps_bends_speeds_sync_points_and_strokes() {
         need: 0,
         report: true,
     };
-    let mixed = vec![
+    let mut stmts = vec![
         down(18.0),
         down(16.0),
-        piece(14.0, 0.0, Phase::Descend, 0.01),
         Stmt::Sync(sp),
         down(12.0),
-        down(10.0),
         piece(0.0, 1.0, Phase::Draw, 0.04),
-        piece(0.0, 2.0, Phase::Draw, 0.04),
-        piece(0.0, 3.0, Phase::Draw, 0.04),
     ];
-    let merged = merge_straight(from, mixed);
-    assert_eq!(merged.len(), 7, "{merged:?}");
-    let mut stmts = merged;
     stop_at_syncs(&mut stmts);
     let blends: Vec<Option<f64>> = stmts
         .iter_mut()
@@ -510,15 +467,7 @@ fn merging_keeps_bends_speeds_sync_points_and_strokes() {
         .collect();
     assert_eq!(
         blends,
-        [
-            Some(0.0005),
-            Some(0.0),
-            None,
-            Some(0.0005),
-            Some(0.0005),
-            Some(0.0005),
-            Some(0.0005)
-        ]
+        [Some(0.0005), Some(0.0), None, Some(0.0005), Some(0.0005)]
     );
 }
 

@@ -412,18 +412,7 @@ pub fn programs(
     sync: &SyncTarget,
     run_id: RunId,
 ) -> PerArm<String> {
-    programs_with(placement, timeline, sync, run_id, true)
-}
-
-/// [`programs`], with straight runs merged (`straight`) or not.
-pub(super) fn programs_with(
-    placement: &Placement,
-    timeline: &Timeline,
-    sync: &SyncTarget,
-    run_id: RunId,
-    straight: bool,
-) -> PerArm<String> {
-    let bodies = program_bodies(placement, timeline, straight);
+    let bodies = program_bodies(placement, timeline);
     whole_programs(timeline, &bodies, sync, run_id)
 }
 
