@@ -5,8 +5,8 @@
 //! the TCP (`set_tcp`). Pen-down parts of a stroke (descend, approach, draw, lift) become
 //! `movel` through the path's waypoints at the phase's pen-tip speed (draw, approach or travel
 //! speed, m/s) with a small blend: each phase's path through the waypoints of `pen_down`
-//! (Douglas–Peucker with a bound on the whole body), each straight descent, approach and lift
-//! as one `movel` (its pieces collinear within 0.01 mm); pen-up moves become `movej` through joint waypoints at the
+//! (Douglas–Peucker with a bound on the whole body: a straight descent, approach or lift is
+//! one `movel`); pen-up moves become `movej` through joint waypoints at the
 //! highest joint speed the timed path uses (rad/s) and the cell's joint acceleration, the last
 //! one of a move to above a rack slot or a stroke's start (and the first move of every part
 //! after the first) as `movej(get_inverse_kin(pose, qnear=joints))`: the controller reads
@@ -45,9 +45,11 @@
 //!
 //! The modules: `ids` (the coordinator's address, the run id, the plan hash), `body` (the
 //! statement builder: each arm's program body from its timeline), `pen_down` and `pen_up`
-//! (the waypoints and blends), `straight` (straight runs
-//! merged into one move), `text` (the program around a body, [`programs`]) and `parts` (the
-//! parts and their manifest, [`program_parts`]).
+//! (the waypoints and blends), `straight` (the statements before they are written, the stop
+//! before a sync point), `text` (the program around a body, [`programs`]), `parts` (the parts
+//! and their manifest, [`program_parts`]) and `resume` (the resume inside a part: a
+//! recovery program back along the path the arm stopped on, and the part entered at that
+//! window, [`resume()`]).
 
 #[cfg(test)]
 mod check;
@@ -57,11 +59,14 @@ mod ids;
 mod parts;
 mod pen_down;
 mod pen_up;
+mod resume;
 mod straight;
 #[cfg(test)]
 pub(crate) mod tests;
 #[cfg(test)]
 mod tests_parts;
+#[cfg(test)]
+mod tests_resume;
 mod text;
 
 pub use ids::{RunId, SyncTarget, fnv1a64};
@@ -71,6 +76,7 @@ pub use parts::{
 };
 #[cfg(test)]
 pub(crate) use pen_up::piece_corners as pen_up_corners;
+pub use resume::{OFF_PATH_RAD, Resume, resume};
 #[cfg(test)]
 pub(crate) use text::fixed_step_programs;
 pub use text::{
