@@ -465,11 +465,14 @@ def resume_queues(
     parts: dict[Arm, list[Part]],
     state: dict[Arm, ArmProgress],
     joints: dict[Arm, tuple[float, ...]],
+    cell: Path | None = None,
 ) -> tuple[dict[Arm, list[Program]], dict[Arm, tuple[str, tuple[float, ...]]]]:
     """What each arm runs on a resume from ``state``: its programs, and (an arm stopped in
     the middle of a part) its recovery program and the joints it must end at, from
-    ``ldcore.urscript_resume`` (``ScheduleError`` for an arm moved off its path);
-    ``ValueError`` for an arm in the middle of a part without the native module."""
+    ``ldcore.urscript_resume`` on ``cell`` (the cell.toml the run was made with; default the
+    built-in cell) (``ScheduleError`` for an arm moved off its path, ``CellError`` for a cell
+    that cannot be read); ``ValueError`` for an arm in the middle of a part without the
+    native module."""
     queues: dict[Arm, list[Program]] = {}
     recoveries: dict[Arm, tuple[str, tuple[float, ...]]] = {}
     for arm in ARMS:
@@ -482,13 +485,14 @@ def resume_queues(
         if first == a.part and not a.ended:
             part = own[a.part - 1]
             try:
-                from ldcore import urscript_resume
+                from ldcore import Cell, urscript_resume
             except ImportError as e:
                 raise ValueError(
                     f"{arm} stopped inside part {part.number} of {part.of} (after window "
                     f"{a.done}): {e}; nothing was sent"
                 ) from None
-            r = urscript_resume(part.text(), a.done, list(joints[arm]))
+            given = Cell.from_file(cell) if cell is not None else None
+            r = urscript_resume(part.text(), a.done, list(joints[arm]), given)
             label = f"part {part.number} of {part.of} from window {a.done} (a resume)"
             queues[arm][0] = Program(label, r["text"], part.number)
             recoveries[arm] = (r["recovery"], tuple(r["start_q"]))
@@ -504,6 +508,7 @@ def add_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--left", required=True, metavar="IP", help="the left controller's address")
     ap.add_argument("--right", required=True, metavar="IP", help="the right controller's address")
     ap.add_argument("--resume", action="store_true", help="go on from the coordinator's state file")
+    ap.add_argument("--cell", type=Path, help="cell.toml the run was made with (default built-in)")
     ap.add_argument("--dashboard-port", type=int, default=DASHBOARD_PORT)
     ap.add_argument("--script-port", type=int, default=SCRIPT_PORT, help="secondary interface")
     ap.add_argument("--poll", type=float, default=DEFAULT_POLL_S, help="polling period (s)")
@@ -580,7 +585,7 @@ def _run(
             recoveries: dict[Arm, tuple[str, tuple[float, ...]]] = {}
         else:
             joints = {arm: sec[arm].joints() for arm in ARMS}
-            queues, recoveries = resume_queues(parts, saved, joints)
+            queues, recoveries = resume_queues(parts, saved, joints, args.cell)
         server, progress = serve(
             args.sync_host or run.host, run.port, left=args.left, right=args.right,
             run_id=run.ids.run_id, plan_hash=run.ids.plan_hash, windows=run.windows,
