@@ -14,10 +14,12 @@
 //! **Look-ahead.** While an arm's next stroke must wait for the other arm, it may draw a
 //! later stroke of its own instead ([`Dispatch::look_ahead`]): one of the next
 //! [`LOOK_AHEAD_STROKES`] of its strokes, in the same block of the plan as the waiting one —
-//! the same depth frame and grid cell, with `group_colors` also the same colour run — with the
-//! pen it holds; and never while it has drawn [`LOOK_AHEAD_STROKES`] strokes ahead of its
-//! earliest one not yet drawn. So each arm's order stays the plan's at the scale a viewer
-//! sees: a stroke is drawn at most that many of the arm's strokes early, and within its block.
+//! the same depth frame and grid cell — with the pen it holds; and never while it has drawn
+//! [`LOOK_AHEAD_STROKES`] strokes ahead of its earliest one not yet drawn. With `group_colors`
+//! the block is the colour run of a depth frame (every cell of it) and the window
+//! [`LOOK_AHEAD_GROUPED_STROKES`], the stroke starting nearest to where the arm's last one
+//! ended first. So each arm's order stays the plan's at the scale a viewer sees: a stroke is
+//! drawn at most that many of the arm's strokes early, and within its block.
 
 use std::collections::VecDeque;
 
@@ -28,8 +30,24 @@ use crate::assignment::{Assignment, stroke_points_mm};
 use crate::error::Result;
 
 /// Most strokes an arm draws ahead of its earliest stroke not yet drawn, and how far down its
-/// order it looks for one.
+/// order it looks for one (plans not grouped by colour: within one grid cell).
 pub const LOOK_AHEAD_STROKES: usize = 3;
+
+/// [`LOOK_AHEAD_STROKES`] for plans grouped by colour (`group_colors`), where the block is the
+/// colour run of a depth frame: measured on the hold-out photos (2000 strokes, k = 4), 24
+/// strokes nearest first cut the arms' waiting by a quarter and the two-arm makespan by up to
+/// 7 %; 10–12 strokes, or 24 within one grid cell, by 1 % or less.
+pub const LOOK_AHEAD_GROUPED_STROKES: usize = 24;
+
+/// The look-ahead window of a plan: [`LOOK_AHEAD_GROUPED_STROKES`] if it is grouped by colour,
+/// else [`LOOK_AHEAD_STROKES`].
+pub fn look_ahead_window(group_colors: bool) -> usize {
+    if group_colors {
+        LOOK_AHEAD_GROUPED_STROKES
+    } else {
+        LOOK_AHEAD_STROKES
+    }
+}
 
 /// An arm's share of a pen run goes to the other arm (which holds the pen) when it takes less
 /// than this many of its pen changes: the pen change saved outweighs the other arm's extra
@@ -53,6 +71,8 @@ struct StrokeInfo {
     block: usize,
     /// Estimated time to travel to it and draw it (s).
     est_s: f64,
+    /// Its first and last points (px).
+    ends_px: [[f32; 2]; 2],
 }
 
 /// The dispatcher's state: whose each stroke is, which are drawn, each arm's order.
@@ -82,6 +102,13 @@ pub(crate) struct Dispatch {
     pub(crate) band_to_other: PerArm<usize>,
     /// Strokes each arm drew ahead of one that had to wait.
     pub(crate) drawn_ahead: PerArm<usize>,
+    /// How many strokes an arm may draw ahead, and how far down its order it looks
+    /// ([`LOOK_AHEAD_STROKES`], [`LOOK_AHEAD_GROUPED_STROKES`]).
+    window: usize,
+    /// Candidates to draw ahead nearest first (grouped plans), else in plan order.
+    nearest_first: bool,
+    /// The stroke each arm drew last.
+    last: PerArm<Option<usize>>,
 }
 
 impl Dispatch {
@@ -156,7 +183,7 @@ impl Dispatch {
                     pen_run += 1;
                 }
                 let new_block = if grouped {
-                    prev_pen != pen || frame != s.frame || prev_cell != cell_rc
+                    prev_pen != pen || frame != s.frame
                 } else {
                     frame != s.frame || prev_cell != cell_rc
                 };
@@ -172,6 +199,10 @@ impl Dispatch {
                 pen_run,
                 block,
                 est_s: fixed_s + length_mm / m.draw_speed_mm_s,
+                ends_px: [
+                    s.points.first().copied().unwrap_or([0.0; 2]),
+                    s.points.last().copied().unwrap_or([0.0; 2]),
+                ],
             });
         }
         let n = info.len();
@@ -196,6 +227,9 @@ impl Dispatch {
             undecided_s: info.iter().map(|i| i.est_s).sum(),
             band_to_other: PerArm::default(),
             drawn_ahead: PerArm::default(),
+            window: look_ahead_window(grouped),
+            nearest_first: grouped,
+            last: PerArm::default(),
             run_start,
             info,
         };
@@ -328,10 +362,11 @@ impl Dispatch {
 
     /// Strokes `side` may draw now instead of its next one, `front` (which waits), best
     /// first: the next of its strokes in the same block with the same pen, within the bound
-    /// (see the module docs).
+    /// (see the module docs); in a grouped plan the one starting nearest to where its last
+    /// stroke ended first.
     pub(crate) fn look_ahead(&self, side: Side, front: usize) -> Vec<usize> {
         let mut out = Vec::new();
-        if self.ahead[side].len() >= LOOK_AHEAD_STROKES {
+        if self.ahead[side].len() >= self.window {
             return out;
         }
         let f = &self.info[front];
@@ -340,7 +375,7 @@ impl Dispatch {
             .iter()
             .copied()
             .filter(|&k| k > front && self.owner[k] != Some(side.other()));
-        for k in later.take(LOOK_AHEAD_STROKES) {
+        for k in later.take(self.window) {
             let i = &self.info[k];
             if i.block != f.block {
                 break;
@@ -348,6 +383,16 @@ impl Dispatch {
             if !self.drawn[k] && self.owner[k] == Some(side) && i.pen == f.pen {
                 out.push(k);
             }
+        }
+        if self.nearest_first
+            && let Some(l) = self.last[side]
+        {
+            let from = self.info[l].ends_px[1];
+            let d = |k: &usize| {
+                let p = self.info[*k].ends_px[0];
+                (p[0] - from[0]).hypot(p[1] - from[1])
+            };
+            out.sort_by(|a, b| d(a).total_cmp(&d(b)));
         }
         out
     }
@@ -357,6 +402,7 @@ impl Dispatch {
     pub(crate) fn drawn(&mut self, side: Side, j: usize, ahead_of: Option<usize>) {
         debug_assert_eq!(self.owner[j], Some(side));
         self.drawn[j] = true;
+        self.last[side] = Some(j);
         let i = &self.info[j];
         self.owned_s[side] -= i.est_s;
         self.run_owned[i.pen_run][side] -= 1;
@@ -455,7 +501,7 @@ mod tests {
                     .iter()
                     .copied()
                     .filter(|&k| k > front && d.owner[k] != Some(side.other()))
-                    .take(LOOK_AHEAD_STROKES)
+                    .take(d.window)
                     .collect();
                 // draw ahead as long as it is offered something: never past the bound
                 loop {
@@ -469,10 +515,10 @@ mod tests {
                     let Some(&k) = c.first() else { break };
                     offered += 1;
                     d.drawn(side, k, Some(front));
-                    assert!(d.ahead_now(side) <= LOOK_AHEAD_STROKES);
+                    assert!(d.ahead_now(side) <= d.window);
                 }
                 d.drawn(side, front, None);
-                assert!(d.ahead_now(side) <= LOOK_AHEAD_STROKES);
+                assert!(d.ahead_now(side) <= d.window);
             }
         }
         assert!(offered > 10, "{offered} strokes offered ahead");

@@ -42,7 +42,9 @@ use ld_kin::{Joints, PerArm, Placement, Side, check};
 
 use crate::assignment::{Assignment, assign, check_racks};
 use crate::dispatch::Dispatch;
-pub use crate::dispatch::{LOOK_AHEAD_STROKES, PEN_CHANGE_FACTOR};
+pub use crate::dispatch::{
+    LOOK_AHEAD_GROUPED_STROKES, LOOK_AHEAD_STROKES, PEN_CHANGE_FACTOR, look_ahead_window,
+};
 use crate::error::{Result, SchedError};
 use crate::moves::{ArmPlanner, PlannedMove};
 use crate::reservations::{Job, Reservations};

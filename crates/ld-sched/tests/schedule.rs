@@ -13,7 +13,7 @@ use ld_core::{Plan, PlanParams, Stroke};
 use ld_kin::{PerArm, Placement, Side};
 use ld_sched::body::ArmBody;
 use ld_sched::handshake::{SyncPoint, Window, sync_points, sync_points_where, windows};
-use ld_sched::scheduler::{LOOK_AHEAD_STROKES, Overrides};
+use ld_sched::scheduler::{Overrides, look_ahead_window};
 use ld_sched::zones::{Cuts, Zone};
 use ld_sched::{Activity, RunParams, SchedError, Segment, schedule, verify};
 use proptest::prelude::*;
@@ -116,7 +116,7 @@ proptest! {
         let sched = schedule(&plan, p, &params.sched, &Overrides::default()).unwrap();
         // every stroke exactly once, by its arm, in plan order per arm but for the
         // look-ahead: a stroke drawn before an earlier one of its arm has that one's pen, and
-        // at most LOOK_AHEAD_STROKES are drawn ahead of it
+        // at most the plan's look-ahead window are drawn ahead of it
         let mut seen = vec![0usize; plan.strokes.len()];
         for side in Side::BOTH {
             let arm = sched.timeline.arm(side);
@@ -139,7 +139,8 @@ proptest! {
                 if s > e {
                     prop_assert_eq!(plan.strokes[s].color, plan.strokes[e].color, "{} ahead of {}", s, e);
                     let ahead = done.iter().filter(|&&k| k > e).count() + 1;
-                    prop_assert!(ahead <= LOOK_AHEAD_STROKES, "{} strokes ahead of {}", ahead, e);
+                    let window = look_ahead_window(plan.meta.parameters.group_colors);
+                    prop_assert!(ahead <= window, "{} strokes ahead of {}", ahead, e);
                 }
             }
         }

@@ -139,10 +139,10 @@ fn an_arm_fetches_its_pen_while_it_waits_for_the_other() {
 /// Checks that every stroke of `plan` is drawn once, by the arm it is assigned to, and
 /// each arm's strokes in plan order but for the look-ahead: a stroke drawn before an
 /// earlier one of its arm lies in the same block as the earliest one not drawn then, and
-/// at most LOOK_AHEAD_STROKES such strokes are drawn ahead of it at any time. Returns the
-/// number of strokes drawn ahead.
+/// at most the plan's look-ahead window of such strokes are drawn ahead of it at any time.
+/// Returns the number of strokes drawn ahead.
 fn check_order(sched: &Schedule, plan: &Plan) -> usize {
-    use crate::dispatch::LOOK_AHEAD_STROKES;
+    let window = look_ahead_window(plan.meta.parameters.group_colors);
     let d = Dispatch::new(
         plan,
         placement(),
@@ -179,13 +179,10 @@ fn check_order(sched: &Schedule, plan: &Plan) -> usize {
             if s > e {
                 assert_eq!(d.block(s), d.block(e), "{side}: {s} drawn ahead of {e}");
                 let ahead = done.iter().filter(|&&k| k > e).count() + 1;
-                assert!(ahead <= LOOK_AHEAD_STROKES, "{side}: {ahead} ahead of {e}");
+                assert!(ahead <= window, "{side}: {ahead} ahead of {e}");
                 // and among the next strokes of the arm after it
                 let pos = |k: usize| mine.iter().position(|&m| m == k).unwrap();
-                assert!(
-                    pos(s) - pos(e) <= LOOK_AHEAD_STROKES,
-                    "{side}: {s} far after {e}"
-                );
+                assert!(pos(s) - pos(e) <= window, "{side}: {s} far after {e}");
                 ahead_total += 1;
             }
             let st = sched.stroke_times_s[s];
