@@ -1,7 +1,8 @@
 //! `ld-cli eval PLAN --scene SCENE [--json]`: the order quality of a plan against its scene
 //! (ld-core's `evaluation`), or of a folder of plans. An MCAP file is taken in the order it
 //! logs its strokes: a plan.mcap's is the plan's order, a run.mcap's (`ld-cli run`) the order
-//! the strokes are drawn in, both arms together.
+//! the strokes are drawn in, both arms together, and each arm's own order against the plan's
+//! (`eval_arms`).
 
 use std::path::{Path, PathBuf};
 
@@ -18,6 +19,7 @@ use ld_core::{Plan, Scene};
 use crate::BadInput;
 use crate::batch::{InputKind, Summary, fmt, list_inputs, output_folder, run_jobs};
 use crate::cell_cmd::load_cell;
+use crate::eval_arms::{describe_arms, per_arm_orders};
 use crate::perception::FaceDetector;
 
 /// How to measure: shared by `eval` and `compare`.
@@ -121,7 +123,8 @@ pub fn eval_files(
     detector: &FaceDetector,
 ) -> anyhow::Result<(Evaluation, serde_json::Value)> {
     let limits = options.limits.limits();
-    let plan_data = in_logged_order(plan, read_plan_within(plan, &limits)?)?;
+    let plan_order = read_plan_within(plan, &limits)?;
+    let plan_data = in_logged_order(plan, plan_order.clone())?;
     let scene_data = Scene::read_npz_within(scene, &limits)?;
     let c = plan_data.meta.canvas;
     let params = options.params(c.width_px, c.height_px)?;
@@ -130,6 +133,9 @@ pub fn eval_files(
     let mut value = serde_json::to_value(&evaluation)?;
     value["plan"] = plan.display().to_string().into();
     value["scene"] = scene.display().to_string().into();
+    if let Some(arms) = per_arm_orders(plan, &plan_order, &scene_data, &params)? {
+        value["arms"] = arms;
+    }
     Ok((evaluation, value))
 }
 
@@ -266,6 +272,9 @@ pub fn run_eval(args: &EvalArgs, interactive: bool) -> anyhow::Result<()> {
         println!("{value}");
     } else {
         print!("{}", describe(&evaluation));
+        if let Some(arms) = value.get("arms") {
+            print!("{}", describe_arms(arms));
+        }
     }
     Ok(())
 }

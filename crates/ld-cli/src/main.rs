@@ -4,6 +4,7 @@
 mod batch;
 mod cell_cmd;
 mod compare_cmd;
+mod eval_arms;
 mod eval_cmd;
 mod export_cmd;
 mod limit_args;

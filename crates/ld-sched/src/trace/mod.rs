@@ -8,7 +8,8 @@
 //! The modules: [`TraceParams`] and [`JointSeries`] say what to write (`params`); `encode`
 //! holds the messages' encodings and the topic names; `events` the timeline of plan
 //! messages, finished strokes and canvas snapshots; `levels` the stroke clouds
-//! ([`StrokeLevels`]); `scene` the `/scene` entities; `writer` writes the file
+//! ([`StrokeLevels`]); `scene` the `/scene` entities; `stroke_arms` the per-arm stroke record
+//! (`/run/stroke_arm`, [`logged_stroke_arms`] reads it back); `writer` writes the file
 //! ([`write_run_mcap`], [`run_mcap_bytes`]); `out` the message writer both files share;
 //! `cell_log` the flight recorder of a run on the cell, `cell_log.mcap` ([`CellLog`]).
 //!
@@ -23,6 +24,7 @@ mod levels;
 mod out;
 mod params;
 mod scene;
+mod stroke_arms;
 #[cfg(test)]
 mod tests;
 mod writer;
@@ -34,4 +36,5 @@ pub use cell_log::{
 pub use encode::{joint_topic, robot_description_topic, ros2_joint_topic};
 pub use levels::StrokeLevels;
 pub use params::{JointSeries, TraceParams};
+pub use stroke_arms::{STROKE_ARM_SCHEMA, STROKE_ARM_TOPIC, StrokeArm, logged_stroke_arms};
 pub use writer::{run_mcap_bytes, write_run_mcap};

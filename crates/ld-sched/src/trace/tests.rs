@@ -1,5 +1,5 @@
 //! Tests of run.mcap: its topics, one joint state per tick, the stroke levels, the robot
-//! descriptions, extra joint series and the sample rate.
+//! descriptions, extra joint series, the per-arm stroke record and the sample rate.
 
 use std::collections::BTreeMap;
 
@@ -48,6 +48,7 @@ fn run_mcap_has_the_documented_topics_and_one_joint_state_per_tick() {
         "/right/joint_states",
         "/right/joint_states/ros2",
         "/right/robot_description",
+        STROKE_ARM_TOPIC,
         "/scene",
         "/tf",
     ];
@@ -73,6 +74,7 @@ fn run_mcap_has_the_documented_topics_and_one_joint_state_per_tick() {
         Some(ns(run.schedule.timeline.makespan_s()))
     );
     assert_eq!(times[STROKE_TOPIC].len(), plan.strokes.len());
+    assert_eq!(times[STROKE_ARM_TOPIC], times[STROKE_TOPIC]);
     assert_eq!(times[META_TOPIC], [0]);
     // the static scene, then each stroke when it is finished
     assert_eq!(times["/scene"].len(), 1 + plan.strokes.len());
@@ -255,4 +257,35 @@ fn the_rate_is_lowered_for_long_runs_unless_given() {
     assert_eq!(given.effective_rate_hz(1e6), 50.0);
     assert!(TraceParams::at_rate(Some(0.0)).is_err());
     assert!(TraceParams::at_rate(Some(f64::NAN)).is_err());
+}
+
+#[test]
+fn the_stroke_arm_record_gives_each_arms_strokes_in_the_order_it_drew_them() {
+    let (plan, p) = (plan(), placement());
+    let mut params = RunParams::for_placement(p);
+    params.single_arm = false;
+    let run = run(plan, p, &params).unwrap();
+    let bytes = run_mcap_bytes(plan, p, &run, &TraceParams::default()).unwrap();
+    let logged = logged_stroke_arms(&bytes).unwrap().unwrap();
+    let sched = &run.schedule;
+    let mut seen = vec![0usize; plan.strokes.len()];
+    for side in Side::BOTH {
+        let mut expected: Vec<usize> = (0..plan.strokes.len())
+            .filter(|&i| sched.assignments[i].side == side)
+            .collect();
+        expected.sort_by(|&a, &b| {
+            let t = |i: usize| sched.stroke_times_s[i].start_s;
+            t(a).total_cmp(&t(b)).then(a.cmp(&b))
+        });
+        assert!(!expected.is_empty(), "{side} arm draws strokes");
+        assert_eq!(logged[side], expected, "{side}");
+        for &i in &logged[side] {
+            seen[i] += 1;
+        }
+    }
+    assert!(seen.iter().all(|&n| n == 1), "every stroke once: {seen:?}");
+    // a plan.mcap has no such record; bytes that are not MCAP neither
+    let plan_bytes = ld_core::plan_io::plan_to_mcap_bytes(plan, &|i| i as u64).unwrap();
+    assert!(logged_stroke_arms(&plan_bytes).unwrap().is_none());
+    assert!(logged_stroke_arms(b"{}").unwrap().is_none());
 }

@@ -18,6 +18,7 @@ use ld_kin::{JOINTS, Joints, PerArm, Placement, Pose, PxToMm, Side};
 use crate::error::{Result, SchedError};
 use crate::ros2;
 use crate::run::Run;
+use crate::scheduler::Schedule;
 use crate::timeline::Cursor;
 
 use super::encode::{
@@ -29,6 +30,7 @@ use super::levels::{CLOUD_STRIDE, StrokeLevels, cloud_fields, packed_points};
 use super::out::Out;
 use super::params::{JointSeries, TraceParams};
 use super::scene::{static_scene, stroke_entity};
+use super::stroke_arms::{add_stroke_arm_channel, stroke_arm};
 
 /// The channels of run.mcap.
 #[derive(Debug, Clone)]
@@ -42,6 +44,8 @@ struct Channels {
     image: u16,
     plan_meta: u16,
     plan_stroke: u16,
+    /// `/run/stroke_arm`: which arm drew each stroke.
+    stroke_arm: u16,
     /// Per [`TraceParams::joint_series`]: (foxglove, ROS 2) channel.
     series: Vec<(u16, u16)>,
 }
@@ -51,6 +55,7 @@ struct RunWriter<'a, W: Write + Seek> {
     out: Out<W>,
     plan: &'a Plan,
     placement: &'a Placement,
+    schedule: &'a Schedule,
     ch: Channels,
     /// The canvas as drawn so far (for the images).
     canvas: Canvas,
@@ -67,7 +72,7 @@ impl<'a, W: Write + Seek> RunWriter<'a, W> {
         writer: W,
         plan: &'a Plan,
         placement: &'a Placement,
-        run: &Run,
+        run: &'a Run,
         series: &[JointSeries],
     ) -> Result<Self> {
         // zstd level 1: files about 8 % larger than at the default level, written in about
@@ -112,6 +117,7 @@ impl<'a, W: Write + Seek> RunWriter<'a, W> {
             image: add_channel::<CompressedImage, _>(&mut w, "/canvas/image")?,
             plan_meta: add_plan_channel(&mut w, &plan_schemas, META_TOPIC)?,
             plan_stroke: add_plan_channel(&mut w, &plan_schemas, STROKE_TOPIC)?,
+            stroke_arm: add_stroke_arm_channel(&mut w)?,
             series: series
                 .iter()
                 .map(|s| {
@@ -130,6 +136,7 @@ impl<'a, W: Write + Seek> RunWriter<'a, W> {
             out: Out::new(w),
             plan,
             placement,
+            schedule: &run.schedule,
             ch,
             canvas: Canvas::new(canvas_px[0], canvas_px[1]).map_err(werr)?,
             map: placement
@@ -159,13 +166,19 @@ impl<'a, W: Write + Seek> RunWriter<'a, W> {
         self.out.raw(self.ch.plan_meta, 0, &data)
     }
 
-    /// `/plan/stroke`: stroke `i`, at its planned start.
+    /// `/plan/stroke` and `/run/stroke_arm`: stroke `i` and the arm that draws it, at its
+    /// planned start.
     fn plan_stroke(&mut self, i: usize, t_ns: u64) -> Result<()> {
         let Some(s) = self.plan.strokes.get(i) else {
             return Ok(());
         };
         let data = serde_json::to_vec(s).map_err(werr)?;
-        self.out.raw(self.ch.plan_stroke, t_ns, &data)
+        self.out.raw(self.ch.plan_stroke, t_ns, &data)?;
+        if let Some(m) = stroke_arm(self.schedule, i) {
+            let data = serde_json::to_vec(&m).map_err(werr)?;
+            self.out.raw(self.ch.stroke_arm, t_ns, &data)?;
+        }
+        Ok(())
     }
 
     /// `/scene` at t = 0: table, canvas, racks and both arms' bodies.
