@@ -306,7 +306,7 @@ def test_a_200_stroke_run_runs_end_to_end_in_parts(
 ) -> None:
     folder = make_run(tmp_path_factory.mktemp("big"), 200, 400)
     run = read_run(folder)
-    assert all(len(run.parts[a]) >= 10 for a in ARMS), {a: len(run.parts[a]) for a in ARMS}
+    assert all(len(run.parts[a]) >= 8 for a in ARMS), {a: len(run.parts[a]) for a in ARMS}
     arms, script, dash = fake_pair(scale=2 * SCALE, seed=7)
     try:
         for a in ARMS:

@@ -126,4 +126,5 @@ def test_only_the_plan_and_foxglove_only_twins_stay_raw(rec: Recording) -> None:
 
     raw = {e for e, a in rec.archetypes.items() if is_raw(a)}
     foxglove_only = {"/left/joint_states", "/right/joint_states", "/scene"}
-    assert raw == {"/plan/meta", "/plan/stroke"} | foxglove_only, sorted(raw)
+    # the plan and which arm drew each stroke are data for tools (ld-cli eval), not views
+    assert raw == {"/plan/meta", "/plan/stroke", "/run/stroke_arm"} | foxglove_only, sorted(raw)

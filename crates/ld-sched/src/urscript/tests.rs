@@ -293,7 +293,9 @@ fn moves_to_a_slot_or_a_stroke_start_go_through_the_controllers_inverse_kinemati
             .segments
             .iter()
             .filter(|s| {
+                // a move of no duration (an arm already there) writes no statement
                 s.moving()
+                    && s.t1_s() > s.t0_s
                     && matches!(
                         s.activity,
                         Activity::Travel { .. }
