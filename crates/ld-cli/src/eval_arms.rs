@@ -3,8 +3,6 @@
 //! each arm its strokes are evaluated twice, in the order it drew them and in the plan's, and
 //! the order figures (silhouette-first, things-first, locality, scan-line share) compared.
 
-use std::path::Path;
-
 use serde_json::{Value, json};
 
 use ld_core::evaluation::{EvalParams, Evaluation, evaluate};
@@ -47,19 +45,16 @@ fn change_pct(planned: Option<f64>, drawn: Option<f64>) -> Option<f64> {
 }
 
 /// Per arm, the order figures of its strokes as drawn and in the plan's order, and the
-/// change in %, if the file at `path` records which arm drew each stroke (`None`: it does
-/// not, e.g. a plan.mcap). `plan` is in the plan's order (stroke `i` has index `i`).
+/// change in %, if the file whose bytes are `file_bytes` records which arm drew each stroke
+/// (`None`: it does not, e.g. a plan.mcap or a JSON plan). `plan` is in the plan's order
+/// (stroke `i` has index `i`).
 pub fn per_arm_orders(
-    path: &Path,
+    file_bytes: &[u8],
     plan: &Plan,
     scene: &Scene,
     params: &EvalParams,
 ) -> anyhow::Result<Option<Value>> {
-    if path.extension().is_none_or(|e| e != "mcap") {
-        return Ok(None);
-    }
-    let bytes = std::fs::read(path)?;
-    let Some(arms) = ld_sched::trace::logged_stroke_arms(&bytes)? else {
+    let Some(arms) = ld_sched::trace::logged_stroke_arms(file_bytes)? else {
         return Ok(None);
     };
     let mut out = json!({});

@@ -13,7 +13,7 @@ use ld_core::evaluation::{
     DEFAULT_BAND_PX, DEFAULT_EARLY_FRACTION, EvalParams, Evaluation, FaceOnset, FaceStatus,
     evaluate_keeping, evaluate_showing_faces,
 };
-use ld_core::plan_io::read_plan_within;
+use ld_core::plan_io::read_plan_and_bytes_within;
 use ld_core::{Plan, Scene};
 
 use crate::BadInput;
@@ -126,8 +126,8 @@ pub fn eval_files(
 ) -> anyhow::Result<(Evaluation, serde_json::Value)> {
     let faces = (!options.no_face).then(|| detector.start());
     let limits = options.limits.limits();
-    let plan_order = read_plan_within(plan, &limits)?;
-    let plan_data = in_logged_order(plan, plan_order.clone())?;
+    let (plan_order, plan_bytes) = read_plan_and_bytes_within(plan, &limits)?;
+    let plan_data = ld_sched::run::in_logged_order(plan_order.clone(), &plan_bytes)?;
     let scene_data = Scene::read_npz_within(scene, &limits)?;
     let c = plan_data.meta.canvas;
     let params = options.params(c.width_px, c.height_px)?;
@@ -135,18 +135,10 @@ pub fn eval_files(
     let mut value = serde_json::to_value(&evaluation)?;
     value["plan"] = plan.display().to_string().into();
     value["scene"] = scene.display().to_string().into();
-    if let Some(arms) = per_arm_orders(plan, &plan_order, &scene_data, &params)? {
+    if let Some(arms) = per_arm_orders(&plan_bytes, &plan_order, &scene_data, &params)? {
         value["arms"] = arms;
     }
     Ok((evaluation, value))
-}
-
-/// `plan` (read from `path`) with its strokes in the order `path` logs them
-/// ([`ld_sched::run::in_logged_order`]); a JSON plan as it is.
-fn in_logged_order(path: &Path, plan: Plan) -> anyhow::Result<Plan> {
-    // the plan reader has checked the file's size and records
-    let bytes = std::fs::read(path)?;
-    Ok(ld_sched::run::in_logged_order(plan, &bytes)?)
 }
 
 /// The face onset in a sentence.

@@ -307,12 +307,19 @@ pub fn read_plan(path: &Path) -> Result<Plan> {
 /// Reads `plan.mcap` or `plan.json` (by extension; MCAP by content otherwise): a file of at
 /// most `limits.max_plan_bytes`, a plan within `limits`.
 pub fn read_plan_within(path: &Path, limits: &Limits) -> Result<Plan> {
+    read_plan_and_bytes_within(path, limits).map(|(plan, _)| plan)
+}
+
+/// [`read_plan_within`], and the file's bytes (for what else the file records, e.g. a
+/// run.mcap's trace), read once.
+pub fn read_plan_and_bytes_within(path: &Path, limits: &Limits) -> Result<(Plan, Vec<u8>)> {
     let bad = |reason: String| CoreError::PlanInvalid {
         path: path.to_path_buf(),
         reason,
     };
     let bytes = read_file_bounded(path, limits.max_plan_bytes).map_err(|e| bad(e.to_string()))?;
-    plan_from_bytes_within(&bytes, path, limits)
+    let plan = plan_from_bytes_within(&bytes, path, limits)?;
+    Ok((plan, bytes))
 }
 
 /// A plan from a file's bytes: MCAP by its magic, else JSON when `path` ends in `.json`.
