@@ -3,8 +3,10 @@
 //!
 //! **Whose stroke.** A stroke that only one arm reaches (it lies further than
 //! `canvas.half_overlap_mm` into one half, or only one rack holds its pen) is that arm's. The
-//! strokes of the overlap band, which both arms reach, go to the arm of the half that holds
-//! most of their length ([`crate::assignment`]) — unless that saves nothing but costs a pen
+//! strokes of the overlap band, which both arms reach, go to the arm of the side that holds
+//! most of their length, the sides split at the line of the band that evens the arms'
+//! estimated work ([`crate::balance`]; the middle line for an even plan) — unless that saves
+//! nothing but costs a pen
 //! change: they are decided a pen run at a time (the consecutive strokes of one pen), when
 //! the first arm comes to the run, and an arm's share of a run that it would draw without
 //! holding that pen then or drawing other strokes of the run anyway goes to the other arm, if
@@ -27,6 +29,7 @@ use ld_core::Plan;
 use ld_kin::{PerArm, Placement, Side};
 
 use crate::assignment::{Assignment, stroke_points_mm};
+use crate::balance::{SplitStroke, balanced_split, side_at};
 use crate::error::Result;
 
 /// Most strokes an arm draws ahead of its earliest stroke not yet drawn, and how far down its
@@ -140,6 +143,7 @@ impl Dispatch {
             + 2.0 * cell.pen.approach_mm / m.approach_speed_mm_s
             + 0.3;
         let mut info: Vec<StrokeInfo> = Vec::with_capacity(plan.strokes.len());
+        let mut split_strokes: Vec<SplitStroke> = Vec::with_capacity(plan.strokes.len());
         let mut prev: Option<(usize, usize, (usize, usize))> = None;
         let (mut pen_run, mut block) = (0usize, 0usize);
         for ((s, a), &pen) in plan.strokes.iter().zip(assignments).zip(&pens) {
@@ -192,18 +196,36 @@ impl Dispatch {
                 }
             }
             prev = Some((s.frame, pen, cell_rc));
+            let est_s = fixed_s + length_mm / m.draw_speed_mm_s;
             info.push(StrokeInfo {
                 reach,
                 half: a.side,
                 pen,
                 pen_run,
                 block,
-                est_s: fixed_s + length_mm / m.draw_speed_mm_s,
+                est_s,
                 ends_px: [
                     s.points.first().copied().unwrap_or([0.0; 2]),
                     s.points.last().copied().unwrap_or([0.0; 2]),
                 ],
             });
+            split_strokes.push(SplitStroke {
+                points_mm: pts,
+                reach,
+                est_s,
+                pen_run,
+            });
+        }
+        // a first guess until the arm's first pen change is timed: two trips of half a metre
+        // at travel speed and the visit to the slots
+        let pen_guess_s = 2.0 * 500.0 / m.travel_speed_mm_s + 8.0;
+        // the strokes both arms reach go to the side of the line that evens the arms' work
+        // (with `by_half`, to the arm of their half)
+        if !by_half && only.is_none() {
+            let split = balanced_split(&split_strokes, mid, overlap, pen_guess_s);
+            for (i, st) in info.iter_mut().zip(&split_strokes) {
+                i.half = side_at(st, split.x_mm);
+            }
         }
         let n = info.len();
         let mut run_start = Vec::new();
@@ -213,9 +235,6 @@ impl Dispatch {
             }
         }
         run_start.push(n);
-        // a first guess until the arm's first pen change is timed: two trips of half a metre
-        // at travel speed and the visit to the slots
-        let pen_guess_s = 2.0 * 500.0 / m.travel_speed_mm_s + 8.0;
         let mut d = Self {
             owner: vec![None; n],
             drawn: vec![false; n],
@@ -546,6 +565,35 @@ mod tests {
             .collect();
         plan.meta.n = plan.strokes.len();
         plan
+    }
+
+    #[test]
+    fn band_strokes_go_to_the_arm_with_less_work_split_by_half_only_when_asked() {
+        // one pen: 10 strokes only the left arm reaches (x = 4 px = 10 mm), 10 only the right
+        // (55 px), and 40 in the overlap band right of the middle line (34–37 px)
+        let mut strokes: Vec<(f32, f32, usize)> =
+            (0..10).map(|k| (4.0, 2.0 + k as f32, 0)).collect();
+        strokes.extend((0..40).map(|k| (34.0 + (k % 4) as f32, 2.0 + k as f32 * 1.5, 0)));
+        strokes.extend((0..10).map(|k| (55.0, 2.0 + k as f32, 0)));
+        let plan = plan_of(&strokes);
+        let p = placement();
+        let a = assign(&plan, p, 0.0).unwrap();
+        let holding = PerArm::new(Some(0), Some(0));
+        let lefts = |by_half: bool| {
+            let mut d = Dispatch::new(&plan, p, &a, None, by_half).unwrap();
+            while let Some(j) = d.front(Side::Left, &holding) {
+                d.drawn(Side::Left, j, None);
+            }
+            (0..plan.strokes.len())
+                .filter(|&j| d.owner(j) == Some(Side::Left))
+                .count()
+        };
+        assert_eq!(lefts(true), 10, "by half: the left arm draws its half only");
+        let n = lefts(false);
+        assert!(
+            (25..=35).contains(&n),
+            "balanced: the left arm draws {n} of 60"
+        );
     }
 
     #[test]

@@ -31,6 +31,7 @@
 
 pub mod arms;
 pub mod assignment;
+pub mod balance;
 pub mod body;
 pub mod capsules;
 mod dispatch;
