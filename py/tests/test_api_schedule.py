@@ -45,6 +45,7 @@ SUMMARY_KEYS = {
     "drawn_ahead",
     "band_to_other",
     "parked_for_other",
+    "paint_order",
     "one_arm_fallback",
     "pen_up_travel_mm",
     "pen_down_mm",

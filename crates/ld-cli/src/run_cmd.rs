@@ -60,6 +60,11 @@ pub struct RunArgs {
     /// stands still (0: none; the reservations keep the arms apart anyway).
     #[arg(long, default_value_t = 0.0)]
     pub centre_band_mm: f64,
+    /// Lay a stroke over another colour only after the strokes it covers have ended, so the
+    /// paper shows exactly the plan's painting (slower: the arms wait for each other's
+    /// strokes; `paint_order` in run_summary.json says what the default changes)
+    #[arg(long)]
+    pub keep_paint_order: bool,
     /// Joint states and transforms per second in run.mcap (default 20, lowered to keep at
     /// most 50 000 samples for long runs; a rate given here is kept as it is).
     #[arg(long)]
@@ -139,6 +144,7 @@ pub fn run_run(args: &RunArgs, interactive: bool) -> anyhow::Result<()> {
     let (cell, placement) = load_cell(args.cell.as_ref())?;
     let mut params = RunParams::for_placement(&placement);
     params.sched.centre_band_mm = args.centre_band_mm;
+    params.sched.keep_paint_order = args.keep_paint_order;
     params.single_arm = !args.no_single_arm;
     params.arms = args.arms;
     params.validate().map_err(bad)?;

@@ -444,6 +444,11 @@ impl Dispatch {
             .find(|&k| !self.drawn[k] && self.owner[k] != Some(side.other()))
     }
 
+    /// Stroke `j` has been drawn (granted).
+    pub(crate) fn is_drawn(&self, j: usize) -> bool {
+        self.drawn.get(j).copied().unwrap_or(false)
+    }
+
     /// How many strokes `side` has drawn ahead of its earliest one not yet drawn.
     #[cfg(test)]
     pub(crate) fn ahead_now(&self, side: Side) -> usize {

@@ -39,6 +39,7 @@ pub mod error;
 pub mod handshake;
 pub mod motion;
 pub mod moves;
+pub mod precedence;
 pub mod program;
 pub mod program_files;
 pub mod rack_sheet;

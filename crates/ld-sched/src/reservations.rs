@@ -31,6 +31,9 @@ pub(crate) struct Job {
     pub(crate) shared: bool,
     /// Clearance beyond the scheduler's (mm).
     pub(crate) extra_mm: f64,
+    /// Earliest time the job may start (s from the start of the run): its stroke goes down
+    /// only after the strokes it covers have ended ([`crate::precedence`]).
+    pub(crate) not_before_s: f64,
 }
 
 impl Job {
@@ -66,6 +69,7 @@ impl Job {
             motions,
             shared,
             extra_mm,
+            not_before_s: 0.0,
         }
     }
 }
@@ -109,7 +113,7 @@ impl<'a> Reservations<'a> {
         })
     }
 
-    /// The earliest start ≥ the arm's end such that none of the job's zones meets a zone of
+    /// The earliest start ≥ the arm's end (and ≥ the job's `not_before_s`) such that none of the job's zones meets a zone of
     /// the other arm that overlaps it in time with less than the clearance between them (and
     /// a shared job overlaps no motion of the other arm, nor a job any shared motion). Only
     /// moves later: a job never slips into a gap before a conflicting reservation, so the
@@ -122,7 +126,7 @@ impl<'a> Reservations<'a> {
         let t_b = self.timelines[other].end_s();
         let segs = &self.timelines[other].segments;
         let first = segs.partition_point(|x| x.t1_s() <= t_a);
-        let mut s = t_a;
+        let mut s = t_a.max(job.not_before_s);
         loop {
             let before = s;
             for w in &job.zones {

@@ -47,6 +47,7 @@ pub use crate::dispatch::{
 };
 use crate::error::{Result, SchedError};
 use crate::moves::{ArmPlanner, PlannedMove};
+use crate::precedence::{PaintOrder, paint_order, predecessors};
 use crate::reservations::{Job, Reservations};
 use crate::timeline::{Activity, Segment, Timeline};
 use crate::zones::Zone;
@@ -73,6 +74,13 @@ pub struct SchedParams {
     /// An arm whose next stroke must wait may draw a later one of its own meanwhile
     /// ([`crate::dispatch`]).
     pub look_ahead: bool,
+    /// A stroke laid over another colour goes down only after the strokes it covers have
+    /// ended, whichever arm draws them ([`crate::precedence`]), so the paper shows exactly
+    /// the plan's painting. Off by default: on eleven photos (2000 strokes, k = 4) it raises
+    /// the makespan ratio by up to 0.33 (to 0.57–0.71 plain, 0.62–0.90 grouped by colour),
+    /// where without it the drawing changes at most 5.4 % of the painted pixels (grouped at
+    /// most 0.8 %; the run summary's `paint_order`).
+    pub keep_paint_order: bool,
 }
 
 impl SchedParams {
@@ -84,6 +92,7 @@ impl SchedParams {
             clearance_mm: placement.cell().safety.arm_margin_mm + SAMPLE_TOLERANCE_MM,
             band_by_pen: true,
             look_ahead: true,
+            keep_paint_order: false,
         }
     }
 
@@ -125,6 +134,8 @@ pub struct Schedule {
     /// Times each arm went back to its parking place so that the other could draw alone
     /// (neither could make room for the other otherwise).
     pub parked_for_other: PerArm<usize>,
+    /// How far the drawing keeps the plan's paint order.
+    pub paint_order: PaintOrder,
 }
 
 /// An arm's next job, planned from the end of its timeline but not yet placed.
@@ -194,6 +205,14 @@ struct Scheduler<'p, 'a> {
     /// Times each arm went back to its parking place for the other to draw alone.
     parked_for_other: PerArm<usize>,
     stroke_times: Vec<StrokeTime>,
+    /// Per stroke, the earlier strokes of another colour it covers ([`crate::precedence`]):
+    /// with `keep_paint_order` it goes down only after they have ended.
+    covers: Vec<Vec<usize>>,
+    /// [`SchedParams::keep_paint_order`].
+    keep_paint_order: bool,
+    /// A stroke whose cover rule is waived: the other arm, which had its strokes, has no job
+    /// left to draw them with.
+    cover_waived: Option<usize>,
     /// Steps in a row that granted no job.
     stalls: usize,
     /// The arm that was not first to ask may go first, even if it is further through its
@@ -264,6 +283,9 @@ impl<'p, 'a> Scheduler<'p, 'a> {
             pen_changes: PerArm::default(),
             parked_for_other: PerArm::default(),
             stroke_times: vec![StrokeTime::default(); plan.strokes.len()],
+            covers: predecessors(plan),
+            keep_paint_order: params.keep_paint_order,
+            cover_waived: None,
             stalls: 0,
             let_other_go: false,
             look_ahead: params.look_ahead,
@@ -284,6 +306,12 @@ impl<'p, 'a> Scheduler<'p, 'a> {
             }
         }
         let retreats = self.res.retreats;
+        let times: Vec<(f64, f64)> = self
+            .stroke_times
+            .iter()
+            .map(|t| (t.start_s, t.end_s))
+            .collect();
+        let paint_order = paint_order(self.plan, &self.covers, &times);
         Ok(Schedule {
             timeline: Timeline {
                 arms: self.res.timelines,
@@ -295,6 +323,7 @@ impl<'p, 'a> Scheduler<'p, 'a> {
             drawn_ahead: self.dispatch.drawn_ahead,
             band_to_other: self.dispatch.band_to_other,
             parked_for_other: self.parked_for_other,
+            paint_order,
         })
     }
 
@@ -383,8 +412,10 @@ impl<'p, 'a> Scheduler<'p, 'a> {
     /// makes room instead, so that neither arm runs ahead while the other waits).
     fn grant(&mut self, first: Side) -> Result<Option<Grant>> {
         let other = first.other();
+        // an arm waiting for a stroke of the other's to go down first lets the other go
         let other_ahead = self.dispatch.remaining_s(other) < self.dispatch.remaining_s(first)
-            && !self.let_other_go;
+            && !self.let_other_go
+            && !self.waits_for_cover(first);
         let order: &[Side] = if other_ahead {
             &[first]
         } else {
@@ -401,6 +432,22 @@ impl<'p, 'a> Scheduler<'p, 'a> {
                 ahead_of: None,
             };
             let free_s = self.res.timelines[side].end_s();
+            let not_before = match (p.stroke, p.pen_change) {
+                (Some(j), false) => self.not_before(side, j, &p.moves),
+                _ => Some(0.0),
+            };
+            let Some(not_before_s) = not_before else {
+                // a stroke it covers is not drawn yet: another of its own meanwhile, or the
+                // other arm goes
+                if let Some(g) = self.draw_ahead(side)? {
+                    return Ok(Some(g));
+                }
+                continue;
+            };
+            let Some(p) = self.pending[side].as_mut() else {
+                continue;
+            };
+            p.job.not_before_s = not_before_s;
             // placed at its earliest safe time, if it has one now
             let start = self.res.earliest_start(side, &p.job);
             if start.is_none_or(|s| s > free_s + NO_WAIT_S)
@@ -461,9 +508,14 @@ impl<'p, 'a> Scheduler<'p, 'a> {
             }
             let q_end = planner.q;
             let parked_after = planner.zone_at(&q_end, 0.0, 0.0);
+            let Some(not_before_s) = self.not_before(side, c, &moves) else {
+                // it covers a stroke not drawn yet
+                continue;
+            };
             let extra = self.overrides.extra_mm.get(c).copied().unwrap_or(0.0);
             let shared = self.assignments[c].shared;
-            let job = Job::new(&moves, parked_after.clone(), shared, extra);
+            let mut job = Job::new(&moves, parked_after.clone(), shared, extra);
+            job.not_before_s = not_before_s;
             if let Some(s) = self.res.earliest_start(side, &job)
                 && s <= free_s + NO_WAIT_S
             {
@@ -481,6 +533,41 @@ impl<'p, 'a> Scheduler<'p, 'a> {
         let planner = &mut self.res.planners[side];
         (planner.q, planner.holding, self.at_rack[side]) = after;
         Ok(None)
+    }
+
+    /// When `side`'s job drawing stroke `j` (its `moves`: the travel, then the stroke) may
+    /// start: the stroke goes down once every stroke it covers has ended
+    /// ([`crate::precedence`]), the travel before it may run meanwhile. `None` while one of
+    /// those is not yet granted.
+    fn not_before(&self, side: Side, j: usize, moves: &[PlannedMove]) -> Option<f64> {
+        let mut end_s: f64 = 0.0;
+        if self.keep_paint_order && self.cover_waived != Some(j) {
+            for &i in &self.covers[j] {
+                if !self.dispatch.is_drawn(i) {
+                    return None;
+                }
+                // the arm's own strokes end before its next one anyway
+                if self.assignments[i].side != side {
+                    end_s = end_s.max(self.stroke_times[i].end_s);
+                }
+            }
+        }
+        let lead_s: f64 = moves
+            .iter()
+            .take_while(|m| m.activity != Activity::Stroke { stroke: j })
+            .map(|m| m.timed.duration_s() + m.hold_s)
+            .sum();
+        Some(end_s - lead_s)
+    }
+
+    /// `side`'s next job draws a stroke that covers one not yet drawn.
+    fn waits_for_cover(&self, side: Side) -> bool {
+        self.pending[side]
+            .as_ref()
+            .is_some_and(|p| match (p.stroke, p.pen_change) {
+                (Some(j), false) => self.not_before(side, j, &p.moves).is_none(),
+                _ => false,
+            })
     }
 
     /// Counts a granted job (its pen change, its stroke's times and arm).
@@ -521,6 +608,26 @@ impl<'p, 'a> Scheduler<'p, 'a> {
     /// first; a job that stays blocked after all of them is refused, naming both arms.
     fn stalled(&mut self, first: Side) -> Result<()> {
         self.stalls += 1;
+        if self.waits_for_cover(first) {
+            // the other arm has the strokes it waits for: that arm's job goes first, the
+            // waiting arm making room for it; an arm with no job left draws nothing more, so
+            // the waiting stroke goes down without waiting for it
+            let other = first.other();
+            let Some(job) = self.pending[other].as_ref().map(|p| p.job.clone()) else {
+                self.cover_waived = self.pending[first].as_ref().and_then(|p| p.stroke);
+                return Ok(());
+            };
+            self.take_back(first);
+            if self.res.retreat_for(first, &job)? {
+                self.let_other_go = true;
+                return Ok(());
+            }
+            if self.res.park_for(first, &job)? {
+                self.parked_for_other[first] += 1;
+                self.let_other_go = true;
+                return Ok(());
+            }
+        }
         if self.stalls <= MAX_STALLS {
             if let Some(made_room_for) = self.make_room(first, false)? {
                 // when the first arm made room, the other's job is the one to grant next

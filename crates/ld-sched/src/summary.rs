@@ -7,6 +7,7 @@ pub use ld_kin::PerArm;
 use ld_kin::{JOINTS, Phase, Placement, Side};
 
 use crate::arms::{Arms, SingleArm};
+use crate::precedence::PaintOrder;
 use crate::scheduler::Schedule;
 use crate::timeline::Activity;
 use crate::verify::{Closest, VerifyReport};
@@ -88,6 +89,10 @@ pub struct Summary {
     /// Times each arm went back to its parking place so that the other could draw alone
     /// (neither arm could make room for the other otherwise): the one-arm-at-a-time fallback.
     pub parked_for_other: PerArm<usize>,
+    /// How far the drawing keeps the plan's paint order: strokes laid over another colour
+    /// before the strokes they cover had ended, and the share of painted pixels that end up
+    /// another colour than in the plan's painting ([`crate::precedence`]).
+    pub paint_order: PaintOrder,
     /// Pen-tip path length with the pen up, per arm (mm).
     pub pen_up_travel_mm: PerArm<f64>,
     /// Pen-tip path length with the pen down, per arm (mm).
@@ -261,6 +266,7 @@ impl Summary {
             drawn_ahead: sched.drawn_ahead,
             band_to_other: sched.band_to_other,
             parked_for_other: sched.parked_for_other,
+            paint_order: sched.paint_order,
             pen_up_travel_mm: figures.map(|f| f.pen_up_mm),
             pen_down_mm: figures.map(|f| f.pen_down_mm),
             wait_s: figures.map(|f| f.wait_s),

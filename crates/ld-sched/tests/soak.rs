@@ -2,7 +2,8 @@
 //! seeds and both groupings, and random strokes crowding the middle line — on the built-in
 //! cell with arm margins from 25 to 80 mm and the pens tilted 25° or upright. None is
 //! refused: the scheduler falls back to one arm at a time wherever the two block each other,
-//! and the verified run keeps the margin. The small version runs with the other tests; the
+//! and the verified run keeps the margin — also with the paint order kept, where each arm
+//! waits for the strokes it lays its own over. The small version runs with the other tests; the
 //! large one (`cargo test --release -p ld-sched --test soak -- --ignored`) takes hundreds of
 //! plans, and with `LD_SOAK_PLANS=DIR` every `plan.mcap` under DIR too (real photos' plans).
 
@@ -91,7 +92,11 @@ fn random(base: &Plan, n: usize, colors: usize, seed: u64) -> Plan {
 
 /// Every plan on every cell, on all cores: the runs that were refused (none expected) and
 /// how many fell back to one arm alone.
-fn soak(plans: &[(String, Plan)], cells: &[(f64, f64)]) -> (Vec<String>, usize) {
+fn soak(
+    plans: &[(String, Plan)],
+    cells: &[(f64, f64)],
+    keep_paint_order: bool,
+) -> (Vec<String>, usize) {
     let placements: Vec<(f64, f64, Placement)> =
         cells.iter().map(|&(m, t)| (m, t, cell(m, t))).collect();
     let jobs: Vec<(usize, usize)> = (0..plans.len())
@@ -116,7 +121,10 @@ fn soak(plans: &[(String, Plan)], cells: &[(f64, f64)]) -> (Vec<String>, usize) 
                     let mut params = RunParams::for_placement(p);
                     params.arms = Arms::Both;
                     params.single_arm = false;
-                    let what = format!("{name}, margin {margin} mm, tilt {tilt}°");
+                    params.sched.keep_paint_order = keep_paint_order;
+                    let what = format!(
+                        "{name}, margin {margin} mm, tilt {tilt}°, paint order kept {keep_paint_order}"
+                    );
                     match ld_sched::run(plan, p, &params) {
                         Ok(run) => {
                             let s = &run.summary;
@@ -126,6 +134,9 @@ fn soak(plans: &[(String, Plan)], cells: &[(f64, f64)]) -> (Vec<String>, usize) 
                                 s.min_separation.distance_mm
                             );
                             assert_eq!(s.strokes.left + s.strokes.right, plan.strokes.len());
+                            if keep_paint_order {
+                                assert_eq!(s.paint_order.out_of_order, 0, "{what}");
+                            }
                             if s.one_arm_fallback {
                                 *fallbacks.lock().unwrap() += 1;
                             }
@@ -142,8 +153,8 @@ fn soak(plans: &[(String, Plan)], cells: &[(f64, f64)]) -> (Vec<String>, usize) 
     )
 }
 
-fn report(plans: &[(String, Plan)], cells: &[(f64, f64)]) {
-    let (refused, fallbacks) = soak(plans, cells);
+fn report(plans: &[(String, Plan)], cells: &[(f64, f64)], keep_paint_order: bool) {
+    let (refused, fallbacks) = soak(plans, cells, keep_paint_order);
     let runs = plans.len() * cells.len();
     eprintln!(
         "soak: {runs} runs ({} plans × {} cells), {} refused, {fallbacks} drawn by one arm alone",
@@ -170,7 +181,9 @@ fn no_plan_is_refused_at_any_margin_or_tilt() {
     for seed in 0..3 {
         plans.push((format!("random {seed}"), random(&base, 16, 2, seed)));
     }
-    report(&plans, &[(25.0, 25.0), (50.0, 0.0), (80.0, 25.0)]);
+    report(&plans, &[(25.0, 25.0), (50.0, 0.0), (80.0, 25.0)], false);
+    // the arms waiting for the strokes they lay theirs over
+    report(&plans, &[(25.0, 25.0), (80.0, 0.0)], true);
 }
 
 #[test]
@@ -184,6 +197,7 @@ fn a_travel_whose_straight_line_the_joints_cannot_follow_is_planned_another_way(
             plan,
         )],
         &[(80.0, 25.0)],
+        false,
     );
 }
 
@@ -236,5 +250,6 @@ fn no_plan_of_hundreds_is_refused_at_any_margin_or_tilt() {
         .iter()
         .flat_map(|&m| [(m, 25.0), (m, 0.0)])
         .collect();
-    report(&plans, &cells);
+    report(&plans, &cells, false);
+    report(&plans, &cells, true);
 }

@@ -364,3 +364,45 @@ fn an_empty_plan_and_parameters_out_of_range_are_refused() {
         );
     }
 }
+
+#[test]
+fn keeping_the_paint_order_lays_no_stroke_over_one_it_covers_before_that_one_ended() {
+    let p = placement();
+    for (name, plan) in [("plain", plan()), ("grouped", grouped_plan())] {
+        let params = SchedParams {
+            keep_paint_order: true,
+            ..SchedParams::for_placement(p)
+        };
+        let kept = schedule(plan, p, &params, &Overrides::default()).unwrap();
+        let covers = predecessors(plan);
+        let t = &kept.stroke_times_s;
+        for (j, cs) in covers.iter().enumerate() {
+            for &i in cs {
+                assert!(
+                    t[j].start_s >= t[i].end_s - 1e-9,
+                    "{name}: stroke {j} at {:.2} s over {i}, which ends at {:.2} s",
+                    t[j].start_s,
+                    t[i].end_s
+                );
+            }
+        }
+        assert!(kept.paint_order.covered_pairs > 0, "{name}");
+        assert_eq!(kept.paint_order.out_of_order, 0, "{name}");
+        assert_eq!(kept.paint_order.pixels_changed, 0.0, "{name}");
+        check_order(&kept, plan);
+    }
+    // the default lets the arms lay strokes over others out of order, and says so
+    let fast = default_schedule();
+    let covers = predecessors(plan());
+    let t = &fast.stroke_times_s;
+    let out: usize = covers
+        .iter()
+        .enumerate()
+        .map(|(j, cs)| {
+            cs.iter()
+                .filter(|&&i| t[j].start_s < t[i].end_s - 1e-9)
+                .count()
+        })
+        .sum();
+    assert_eq!(fast.paint_order.out_of_order, out);
+}
