@@ -617,7 +617,7 @@ pub(crate) fn place(py: Python<'_>, cell: Option<&Bound<'_, Cell>>) -> PyResult<
 ///
 /// - `centre_band_mm` (0): strokes touching this band around the middle line are drawn
 ///   while the other arm stands still;
-/// - `clearance_mm` (the cell's arm margin + 10): between the arms' reservations;
+/// - `clearance_mm` (the cell's arm margin + 3): between the arms' reservations;
 /// - `arm_margin_mm` (the cell's `safety.arm_margin_mm`): verified arm-to-arm distance;
 /// - `table_margin_mm` (5): verified distance above the table and the canvas;
 /// - `sample_interval_s` (the cell's `safety.sample_interval_s`): verification interval;
@@ -625,7 +625,9 @@ pub(crate) fn place(py: Python<'_>, cell: Option<&Bound<'_, Cell>>) -> PyResult<
 /// - `max_rounds` (4); `single_arm` (True): also time one arm drawing everything;
 /// - `arms` (`"both"`): each arm its half; `"left"` / `"right"`: that arm draws everything,
 ///   the other stays parked; `"auto"`: both, unless the single-arm comparison finds one arm
-///   alone faster — then that arm (`summary["arms"]` says which).
+///   alone faster — then that arm (`summary["arms"]` says which);
+/// - `keep_paint_order` (False): a stroke laid over another colour goes down only after the
+///   strokes it covers (`ld-cli run --keep-paint-order`; `summary["paint_order"]`).
 ///
 /// `ScheduleParameterError` for a value out of range, `ScheduleError` when the run cannot
 /// be built (e.g. a colour without a rack slot) or stays unsafe, a `KinematicsError` when an
@@ -633,7 +635,7 @@ pub(crate) fn place(py: Python<'_>, cell: Option<&Bound<'_, Cell>>) -> PyResult<
 #[pyfunction]
 #[pyo3(
     signature = (plan, cell=None, **params),
-    text_signature = "(plan, cell=None, *, centre_band_mm=None, clearance_mm=None, arm_margin_mm=None, table_margin_mm=None, sample_interval_s=None, table_z_m=None, max_rounds=None, single_arm=None, arms=None)"
+    text_signature = "(plan, cell=None, *, centre_band_mm=None, clearance_mm=None, arm_margin_mm=None, table_margin_mm=None, sample_interval_s=None, table_z_m=None, max_rounds=None, single_arm=None, arms=None, keep_paint_order=None)"
 )]
 fn schedule(
     py: Python<'_>,

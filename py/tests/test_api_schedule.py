@@ -69,6 +69,7 @@ PARAMS = {
     "max_rounds",
     "single_arm",
     "arms",
+    "keep_paint_order",
 }
 N = 60
 
@@ -238,6 +239,30 @@ def test_same_run_as_the_cli(plan: ldcore.Plan, sched: ldcore.Schedule, tmp_path
             assert [m for k, ms in enumerate(moves) for m in ms[(k > 0) :]] == motions(whole)
             syncs = [ln for t in texts for ln in t.splitlines() if ln.startswith("  ld_sync(")]
             assert syncs == [ln for ln in whole.splitlines() if ln.startswith("  ld_sync(")]
+
+
+def test_keep_paint_order_as_the_cli(
+    plan: ldcore.Plan, sched: ldcore.Schedule, tmp_path: Path
+) -> None:
+    # kept: no stroke goes down over one of another colour before that one has ended, where
+    # the default run lays some early (the two arms draw at the same time)
+    kept = ldcore.schedule(plan, keep_paint_order=True)
+    assert kept.params["keep_paint_order"] is True
+    assert sched.params["keep_paint_order"] is False
+    order, default = kept.summary["paint_order"], sched.summary["paint_order"]
+    assert order["covered_pairs"] == default["covered_pairs"] > 0
+    assert default["out_of_order"] > 0, default
+    assert order["out_of_order"] == 0 and order["pixels_changed"] == 0, order
+    # the switch of `ld-cli run --keep-paint-order`: the same run
+    plan.to_mcap(tmp_path / "plan.mcap")
+    cli = run_cli_json(
+        "run", str(tmp_path / "plan.mcap"), "-o", str(tmp_path / "run"), "--keep-paint-order"
+    )  # fmt: skip
+    for key in SUMMARY_KEYS:
+        assert same(cli[key], kept.summary[key]), (key, cli[key], kept.summary[key])
+    # a boolean, not anything with a truth value
+    with pytest.raises(TypeError):
+        ldcore.schedule(plan, keep_paint_order=1)
 
 
 def test_urscript_parts_are_the_clis(

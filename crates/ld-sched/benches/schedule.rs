@@ -1,7 +1,7 @@
 //! Scheduling benchmark: a 2000-stroke plan (the synthetic 512 × 512 scene, k = 4, 700-odd
 //! pen changes) on both arms — schedule + verification at the cell's 10 ms + run.mcap
-//! (target ≤ 3 s) — on the demo cell (`cells/wide.toml`) and on the small built-in cell
-//! (where the arms mostly take turns, so the run and its verification are longer). The
+//! (target ≤ 3 s) — on the wide cell (`cells/wide.toml`) and on the small built-in cell, the
+//! demo's. The
 //! single-arm comparison is left out (it is a second planning of every stroke).
 #![allow(missing_docs, clippy::unwrap_used, clippy::expect_used)]
 
@@ -24,9 +24,9 @@ fn bench(c: &mut Criterion) {
     let plan = ld_core::plan_scene(&scene, &params, &mut |_, _, _| {})
         .unwrap()
         .plan;
-    let demo = Cell::from_toml_str(include_str!("../cells/wide.toml")).unwrap();
+    let wide = Cell::from_toml_str(include_str!("../cells/wide.toml")).unwrap();
     let cells = [
-        ("demo cell", Placement::new(&demo).unwrap()),
+        ("wide cell", Placement::new(&wide).unwrap()),
         ("built-in cell", Placement::default_cell().unwrap()),
     ];
     let mut g = c.benchmark_group("schedule_2000");

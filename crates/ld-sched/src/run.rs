@@ -61,7 +61,8 @@ impl RunParams {
 /// Run parameters by name, each optional (what a caller changes from the cell's defaults);
 /// unknown names are refused. The names are the bindings' keywords: `centre_band_mm`,
 /// `clearance_mm`, `arm_margin_mm`, `table_margin_mm`, `sample_interval_s`, `table_z_m`,
-/// `max_rounds`, `single_arm`, `arms`. From a [`RunParams`] every one is set.
+/// `max_rounds`, `single_arm`, `arms`, `keep_paint_order`. From a [`RunParams`] every one is
+/// set.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RunOverrides {
@@ -84,6 +85,9 @@ pub struct RunOverrides {
     pub single_arm: Option<bool>,
     /// [`RunParams::arms`], by name (`auto`, `both`, `left`, `right`).
     pub arms: Option<String>,
+    /// [`SchedParams::keep_paint_order`] (a boolean, as `single_arm`).
+    #[serde(default, deserialize_with = "strict_bool")]
+    pub keep_paint_order: Option<bool>,
 }
 
 impl RunOverrides {
@@ -115,6 +119,9 @@ impl RunOverrides {
         if let Some(s) = self.single_arm {
             params.single_arm = s;
         }
+        if let Some(k) = self.keep_paint_order {
+            params.sched.keep_paint_order = k;
+        }
         if let Some(a) = &self.arms {
             params.arms = a.parse().map_err(|reason| SchedError::Param {
                 name: "arms",
@@ -138,6 +145,7 @@ impl From<&RunParams> for RunOverrides {
             max_rounds: Some(i64::try_from(p.max_rounds).unwrap_or(i64::MAX)),
             single_arm: Some(p.single_arm),
             arms: Some(p.arms.to_string()),
+            keep_paint_order: Some(p.sched.keep_paint_order),
         }
     }
 }
@@ -509,6 +517,15 @@ mod tests {
             assert_eq!(a.to_string().parse::<Arms>(), Ok(a));
         }
         assert!("both arms".parse::<Arms>().is_err());
+        // every parameter goes through by name: the overrides of a run's parameters give
+        // those parameters back, the paint-order switch included
+        let mut changed = RunParams::for_placement(p);
+        changed.sched.keep_paint_order = true;
+        changed.single_arm = false;
+        let back = RunOverrides::from(&changed)
+            .apply(RunParams::for_placement(p))
+            .unwrap();
+        assert_eq!(back, changed);
     }
 
     #[test]

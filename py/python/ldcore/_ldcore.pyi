@@ -334,6 +334,7 @@ def schedule(
     max_rounds: int | None = None,
     single_arm: bool | None = None,
     arms: str | None = None,
+    keep_paint_order: bool | None = None,
 ) -> Schedule: ...
 def default_schedule_params(cell: Cell | None = None) -> dict[str, float | int | bool | str]: ...
 def read_run_programs(
