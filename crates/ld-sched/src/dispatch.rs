@@ -13,15 +13,15 @@
 //! that arm reaches all of it and the share takes less than [`PEN_CHANGE_FACTOR`] pen
 //! changes. So a stroke is drawn by whichever arm holds its pen at the time, where it can.
 //!
-//! **Look-ahead.** While an arm's next stroke must wait for the other arm, it may draw a
-//! later stroke of its own instead ([`Dispatch::look_ahead`]): one of the next
-//! [`LOOK_AHEAD_STROKES`] of its strokes, in the same block of the plan as the waiting one —
-//! the same depth frame and grid cell — with the pen it holds; and never while it has drawn
-//! [`LOOK_AHEAD_STROKES`] strokes ahead of its earliest one not yet drawn. With `group_colors`
-//! the block is the colour run of a depth frame (every cell of it) and the window
-//! [`LOOK_AHEAD_GROUPED_STROKES`], the stroke starting nearest to where the arm's last one
-//! ended first. So each arm's order stays the plan's at the scale a viewer sees: a stroke is
-//! drawn at most that many of the arm's strokes early, and within its block.
+//! **Look-ahead.** In a plan grouped by colour (`group_colors`), while an arm's next stroke
+//! must wait for the other arm, it may draw a later stroke of its own instead
+//! ([`Dispatch::look_ahead`]): one of the next [`LOOK_AHEAD_GROUPED_STROKES`] of its strokes,
+//! in the same block of the plan as the waiting one — the colour run of a depth frame — with
+//! the pen it holds, the one starting nearest to where the arm's last one ended first; and
+//! never while it has drawn that many strokes ahead of its earliest one not yet drawn. So each
+//! arm's order stays the plan's at the scale a viewer sees: a stroke is drawn at most that many
+//! of the arm's strokes early, and within its colour run. In a plan not grouped by colour each
+//! arm keeps the plan's order exactly ([`look_ahead_window`]).
 
 use std::collections::VecDeque;
 
@@ -33,22 +33,23 @@ use crate::balance::{SplitStroke, balanced_split, side_at};
 use crate::error::Result;
 
 /// Most strokes an arm draws ahead of its earliest stroke not yet drawn, and how far down its
-/// order it looks for one (plans not grouped by colour: within one grid cell).
-pub const LOOK_AHEAD_STROKES: usize = 3;
-
-/// [`LOOK_AHEAD_STROKES`] for plans grouped by colour (`group_colors`), where the block is the
-/// colour run of a depth frame: measured on the hold-out photos (2000 strokes, k = 4), 24
+/// order it looks for one, in a plan grouped by colour (`group_colors`), where the block is
+/// the colour run of a depth frame: measured on the hold-out photos (2000 strokes, k = 4), 24
 /// strokes nearest first cut the arms' waiting by a quarter and the two-arm makespan by up to
 /// 7 %; 10–12 strokes, or 24 within one grid cell, by 1 % or less.
 pub const LOOK_AHEAD_GROUPED_STROKES: usize = 24;
 
 /// The look-ahead window of a plan: [`LOOK_AHEAD_GROUPED_STROKES`] if it is grouped by colour,
-/// else [`LOOK_AHEAD_STROKES`].
+/// else none. Without `group_colors` a plan changes colour every few strokes and the arms
+/// rarely wait for each other: on eleven photos (2000 strokes, k = 4) a look-ahead of one to
+/// three strokes within a grid cell changed the makespan ratio by at most 0.003 and moved each
+/// arm's order figures (`ld-cli eval` of the run) up to 3 % off its plan order's, where none
+/// keeps them exactly.
 pub fn look_ahead_window(group_colors: bool) -> usize {
     if group_colors {
         LOOK_AHEAD_GROUPED_STROKES
     } else {
-        LOOK_AHEAD_STROKES
+        0
     }
 }
 
@@ -106,10 +107,8 @@ pub(crate) struct Dispatch {
     /// Strokes each arm drew ahead of one that had to wait.
     pub(crate) drawn_ahead: PerArm<usize>,
     /// How many strokes an arm may draw ahead, and how far down its order it looks
-    /// ([`LOOK_AHEAD_STROKES`], [`LOOK_AHEAD_GROUPED_STROKES`]).
+    /// ([`look_ahead_window`]).
     window: usize,
-    /// Candidates to draw ahead nearest first (grouped plans), else in plan order.
-    nearest_first: bool,
     /// The stroke each arm drew last.
     last: PerArm<Option<usize>>,
 }
@@ -247,7 +246,6 @@ impl Dispatch {
             band_to_other: PerArm::default(),
             drawn_ahead: PerArm::default(),
             window: look_ahead_window(grouped),
-            nearest_first: grouped,
             last: PerArm::default(),
             run_start,
             info,
@@ -381,8 +379,8 @@ impl Dispatch {
 
     /// Strokes `side` may draw now instead of its next one, `front` (which waits), best
     /// first: the next of its strokes in the same block with the same pen, within the bound
-    /// (see the module docs); in a grouped plan the one starting nearest to where its last
-    /// stroke ended first.
+    /// (see the module docs), the one starting nearest to where its last stroke ended first.
+    /// None in a plan not grouped by colour.
     pub(crate) fn look_ahead(&self, side: Side, front: usize) -> Vec<usize> {
         let mut out = Vec::new();
         if self.ahead[side].len() >= self.window {
@@ -403,9 +401,7 @@ impl Dispatch {
                 out.push(k);
             }
         }
-        if self.nearest_first
-            && let Some(l) = self.last[side]
-        {
+        if let Some(l) = self.last[side] {
             let from = self.info[l].ends_px[1];
             let d = |k: &usize| {
                 let p = self.info[*k].ends_px[0];

@@ -2,8 +2,9 @@
 //!
 //! The plan's order is the priority. Each arm takes the next not-yet-drawn stroke of the
 //! order that is its own ([`crate::dispatch`]: the strokes of its half, and those of the
-//! overlap band it holds the pen for), and may draw one of its next few strokes ahead while
-//! that one must wait for the other arm (the look-ahead); the two arms work concurrently.
+//! overlap band it holds the pen for); in a plan grouped by colour it may draw one of its
+//! next strokes of the colour run ahead while that one must wait for the other arm (the
+//! look-ahead). The two arms work concurrently.
 //! Before a stroke an arm changes pen when the stroke's colour differs from the pen it holds,
 //! by pre-planned moves to its own rack that never take the pen into the other half.
 //!
@@ -42,9 +43,7 @@ use ld_kin::{Joints, PerArm, Placement, Side, check};
 
 use crate::assignment::{Assignment, assign, check_racks};
 use crate::dispatch::Dispatch;
-pub use crate::dispatch::{
-    LOOK_AHEAD_GROUPED_STROKES, LOOK_AHEAD_STROKES, PEN_CHANGE_FACTOR, look_ahead_window,
-};
+pub use crate::dispatch::{LOOK_AHEAD_GROUPED_STROKES, PEN_CHANGE_FACTOR, look_ahead_window};
 use crate::error::{Result, SchedError};
 use crate::moves::{ArmPlanner, PlannedMove};
 use crate::precedence::{PaintOrder, paint_order, predecessors};
@@ -71,8 +70,8 @@ pub struct SchedParams {
     /// Strokes of the overlap band go to the arm that holds their pen where that saves a pen
     /// change ([`crate::dispatch`]); `false`: each to the arm of its half.
     pub band_by_pen: bool,
-    /// An arm whose next stroke must wait may draw a later one of its own meanwhile
-    /// ([`crate::dispatch`]).
+    /// In a plan grouped by colour, an arm whose next stroke must wait may draw a later one
+    /// of its own colour run meanwhile ([`crate::dispatch`]).
     pub look_ahead: bool,
     /// A stroke laid over another colour goes down only after the strokes it covers have
     /// ended, whichever arm draws them ([`crate::precedence`]), so the paper shows exactly

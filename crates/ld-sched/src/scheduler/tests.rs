@@ -201,9 +201,31 @@ fn check_order(sched: &Schedule, plan: &Plan) -> usize {
 }
 
 #[test]
-fn every_stroke_is_drawn_once_by_its_arm_in_plan_order_but_for_the_look_ahead() {
+fn every_stroke_is_drawn_once_by_its_arm_in_plan_order_exactly_without_group_colors() {
     let sched = default_schedule();
-    check_order(sched, plan());
+    // no look-ahead in a plan not grouped by colour, although the arms wait on it
+    assert_eq!(check_order(sched, plan()), 0);
+    assert_eq!(sched.drawn_ahead.left + sched.drawn_ahead.right, 0);
+    let waited: f64 = Side::BOTH
+        .iter()
+        .flat_map(|&s| &sched.timeline.arm(s).segments)
+        .filter(|g| g.activity == Activity::Wait)
+        .map(|g| g.duration_s)
+        .sum();
+    assert!(waited > 1.0, "{waited} s of waiting");
+    // the long colour runs of the grouped plan, taken as a plan not grouped by colour
+    let mut runs = grouped_plan().clone();
+    runs.meta.parameters.group_colors = false;
+    let p = placement();
+    let sched = schedule(
+        &runs,
+        p,
+        &SchedParams::for_placement(p),
+        &Overrides::default(),
+    )
+    .unwrap();
+    assert_eq!(check_order(&sched, &runs), 0);
+    assert_eq!(sched.drawn_ahead.left + sched.drawn_ahead.right, 0);
     // both arms draw on this plan (each its half)
     let sides: Vec<Side> = sched.assignments.iter().map(|a| a.side).collect();
     assert!(sides.contains(&Side::Left) && sides.contains(&Side::Right));
