@@ -40,11 +40,11 @@ use crate::error::Result;
 pub const LOOK_AHEAD_GROUPED_STROKES: usize = 24;
 
 /// The look-ahead window of a plan: [`LOOK_AHEAD_GROUPED_STROKES`] if it is grouped by colour,
-/// else none. Without `group_colors` a plan changes colour every few strokes and the arms
-/// rarely wait for each other: on eleven photos (2000 strokes, k = 4) a look-ahead of one to
-/// three strokes within a grid cell changed the makespan ratio by at most 0.003 and moved each
-/// arm's order figures (`ld-cli eval` of the run) up to 3 % off its plan order's, where none
-/// keeps them exactly.
+/// else none. Without `group_colors` a plan changes colour every few strokes, so a later
+/// stroke of the same cell and pen is seldom there to draw instead: on eleven photos (2000
+/// strokes, k = 4) a look-ahead of one to three strokes within a grid cell changed the
+/// makespan ratio by at most 0.003 and moved each arm's order figures (`ld-cli eval` of the
+/// run) up to 3 % off its plan order's, where none keeps them exactly.
 pub fn look_ahead_window(group_colors: bool) -> usize {
     if group_colors {
         LOOK_AHEAD_GROUPED_STROKES
