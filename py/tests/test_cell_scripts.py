@@ -24,6 +24,7 @@ import pytest
 from ldcore.cell import Payload
 from ldcore.cell import scripts as runner
 from ldcore.cell.program import load_run
+from ldcore.errors import RunnerError
 from ldcore.sync import ARMS, STATE_FORMAT, read_run
 from support.cli import run_cli_ok
 from support.fake_ur import FakeArm, Faults, fake_pair
@@ -207,6 +208,58 @@ def test_a_protective_stop_stops_both_arms_with_one_line(
         assert not arms[a].playing, f"{a} still runs"
     stopped = [s for s in arms["right"].segments if not s.completed]
     assert len(stopped) == 1, "the stopped arm stands in the middle of a move"
+
+
+class _Answers:
+    """A Dashboard server that answers in turn what it is given (``stop``: ``Stopped``)."""
+
+    def __init__(self, *answers: str) -> None:
+        self.answers = list(answers)
+        self.asked: list[str] = []
+
+    def ask(self, command: str) -> str:
+        self.asked.append(command)
+        return "Stopped" if command == "stop" else self.answers.pop(0)
+
+
+class _Open:
+    """A secondary interface that stays open."""
+
+    closed: str | None = None
+
+
+def polled(left: _Answers) -> tuple[str, list[str]]:
+    """The runner's failure after one poll of the left arm's Dashboard ``left``, and what
+    the right arm's was asked."""
+    right = _Answers()
+    r = runner.Runner(
+        {a: [] for a in ARMS},
+        {"left": left, "right": right},  # type: ignore[dict-item]
+        {a: _Open() for a in ARMS},  # type: ignore[misc]
+        None,
+        log=lambda _m: None,
+    )
+    with pytest.raises(RunnerError) as e:
+        r.poll("left")
+    return str(e.value), right.asked
+
+
+def test_a_stop_between_the_dashboard_questions_is_named() -> None:
+    # the safety status is read NORMAL, then the protective stop pauses the program before
+    # its state is read: asked again, the message names the stop
+    normal, running = "Safetystatus: NORMAL", "Robotmode: RUNNING"
+    paused = "PAUSED left_drawing_001"
+    err, right = polled(_Answers(normal, running, paused, "Safetystatus: PROTECTIVE_STOP", running))
+    assert err == (
+        "left (between programs): Safetystatus: PROTECTIVE_STOP (program PAUSED "
+        "left_drawing_001); both arms stopped"
+    ), err
+    assert right == ["stop"], "both arms stopped"
+    # a pause with the safety status still normal is named as a program state
+    err, _ = polled(_Answers(normal, running, paused, normal, running))
+    assert err == (
+        "left (between programs): program state 'PAUSED left_drawing_001'; both arms stopped"
+    ), err
 
 
 def test_a_part_that_does_not_compile_never_says_hello(

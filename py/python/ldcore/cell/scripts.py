@@ -30,7 +30,9 @@ Every poll (``--poll``) asks both Dashboard servers ``safetystatus``, ``robotmod
 protective or other safety stop, a paused program — a coordinator fault (a program that
 stopped before its end, a lost link), a part that does not say hello within
 ``--start-timeout``, or a lost connection sends ``stop`` to both arms and ends with one line
-naming the arm, the part and what was seen (exit 1).
+naming the arm, the part and what was seen (exit 1). The three questions are answered one
+after the other, so a program found paused has its safety status and robot mode asked again:
+a stop that came between the questions is named as the stop.
 
 **Resume** (``--resume``, after a stop: clear it on the pendant first): from the
 coordinator's state file, each arm that stopped in the middle of a part gets a recovery
@@ -355,15 +357,27 @@ class Runner:
             raise self.fail(f"{self._where(arm)}: dashboard server: {e}") from None
         if self.sec[arm].closed is not None:
             raise self.fail(f"{self._where(arm)}: secondary interface: {self.sec[arm].closed}")
+        self._stopped(arm, safety, mode, state)
+        word = state.split()[0].upper() if state else ""
+        if word not in ("PLAYING", "STOPPED"):
+            # the questions are answered one after the other: a stop that came between them
+            # shows as a paused program after a normal safety status, so the stop is asked
+            # for again to name it
+            try:
+                self._stopped(arm, d.ask("safetystatus"), d.ask("robotmode"), state)
+            except OSError:
+                pass
+            raise self.fail(f"{self._where(arm)}: program state {state!r}")
+        a.state = word
+        return word
+
+    def _stopped(self, arm: Arm, safety: str, mode: str, state: str) -> None:
+        """Raises (both arms stopped) unless the safety status is normal and the robot mode
+        running."""
         if safety.upper() != "SAFETYSTATUS: NORMAL":
             raise self.fail(f"{self._where(arm)}: {safety} (program {state})")
         if mode.upper() != "ROBOTMODE: RUNNING":
             raise self.fail(f"{self._where(arm)}: {mode} (program {state})")
-        word = state.split()[0].upper() if state else ""
-        if word not in ("PLAYING", "STOPPED"):
-            raise self.fail(f"{self._where(arm)}: program state {state!r}")
-        a.state = word
-        return word
 
     def run(self) -> None:
         """Every program of both queues to its end; ``RunnerError`` (both arms stopped)."""
