@@ -70,8 +70,8 @@ struct StrokeInfo {
     pen: usize,
     /// Its run of consecutive strokes with one pen, in plan order.
     pen_run: usize,
-    /// Its block: the run of consecutive strokes of one frame and grid cell (and one colour
-    /// with `group_colors`).
+    /// Its block: the run of consecutive strokes of one frame and one pen (in a plan grouped
+    /// by colour, the colour run of a depth frame: where the look-ahead looks).
     block: usize,
     /// Estimated time to travel to it and draw it (s).
     est_s: f64,
@@ -132,7 +132,6 @@ impl Dispatch {
         let mid = 0.5 * cell.canvas.width_mm;
         let overlap = cell.canvas.half_overlap_mm;
         let pens = plan.pen_indices();
-        let grid = plan.meta.parameters.grid.max(1);
         let grouped = plan.meta.parameters.group_colors;
         let slots = PerArm::from_fn(|side| placement.arm(side).config.rack.slots);
         let m = &cell.motion;
@@ -143,7 +142,7 @@ impl Dispatch {
             + 0.3;
         let mut info: Vec<StrokeInfo> = Vec::with_capacity(plan.strokes.len());
         let mut split_strokes: Vec<SplitStroke> = Vec::with_capacity(plan.strokes.len());
-        let mut prev: Option<(usize, usize, (usize, usize))> = None;
+        let mut prev: Option<(usize, usize)> = None;
         let (mut pen_run, mut block) = (0usize, 0usize);
         for ((s, a), &pen) in plan.strokes.iter().zip(assignments).zip(&pens) {
             let pts = stroke_points_mm(placement, canvas_px, &s.points)?;
@@ -168,33 +167,15 @@ impl Dispatch {
             if let Some(side) = only {
                 reach = PerArm::from_fn(|s| s == side);
             }
-            // the grid cell of the stroke's middle point: where its seed lies, near enough
-            let centre = s
-                .points
-                .get(s.points.len() / 2)
-                .copied()
-                .unwrap_or([0.0; 2]);
-            let cell_rc = ld_core::frames::grid_cell(
-                centre[0].max(0.0) as u32,
-                centre[1].max(0.0) as u32,
-                plan.meta.canvas.width_px,
-                plan.meta.canvas.height_px,
-                grid,
-            );
-            if let Some((frame, prev_pen, prev_cell)) = prev {
+            if let Some((frame, prev_pen)) = prev
+                && (prev_pen != pen || frame != s.frame)
+            {
+                block += 1;
                 if prev_pen != pen {
                     pen_run += 1;
                 }
-                let new_block = if grouped {
-                    prev_pen != pen || frame != s.frame
-                } else {
-                    frame != s.frame || prev_cell != cell_rc
-                };
-                if new_block {
-                    block += 1;
-                }
             }
-            prev = Some((s.frame, pen, cell_rc));
+            prev = Some((s.frame, pen));
             let est_s = fixed_s + length_mm / m.draw_speed_mm_s;
             info.push(StrokeInfo {
                 reach,
@@ -283,8 +264,7 @@ impl Dispatch {
         self.owner[j]
     }
 
-    /// The block of stroke `j` (its frame and grid cell, and its colour run with
-    /// `group_colors`).
+    /// The block of stroke `j` (its run of one frame and one pen).
     #[cfg(test)]
     pub(crate) fn block(&self, j: usize) -> usize {
         self.info[j].block
@@ -460,11 +440,9 @@ impl Dispatch {
 
 #[cfg(test)]
 mod tests {
-    use ld_core::Stroke;
-
     use super::*;
     use crate::assignment::assign;
-    use crate::testing::{grouped_plan, placement, plan};
+    use crate::testing::{grouped_plan, lines_plan, placement};
 
     fn dispatch(plan: &Plan) -> Dispatch {
         let p = placement();
@@ -545,27 +523,14 @@ mod tests {
         assert!(d.drawn.iter().all(|&x| x), "every stroke drawn once");
     }
 
-    /// A plan of straight strokes of 10 px at (x, y) px of a 64 px canvas (the built-in
+    /// A plan of straight strokes of 1 px from (x, y) px of a 64 px canvas (the built-in
     /// cell's 160 mm square: 2.5 mm per px) with these pens.
     fn plan_of(strokes: &[(f32, f32, usize)]) -> Plan {
-        let mut plan = plan().clone();
-        let palette = plan.meta.palette.clone();
-        plan.strokes = strokes
+        let lines: Vec<_> = strokes
             .iter()
-            .enumerate()
-            .map(|(i, &(x, y, color))| Stroke {
-                index: i,
-                points: vec![[x, y], [x + 1.0, y]],
-                width_px: 2.0,
-                color,
-                rgb: palette[color],
-                segment: 1,
-                frame: 0,
-                depth_bin: 0,
-            })
+            .map(|&(x, y, color)| ([x, y], [x + 1.0, y], color))
             .collect();
-        plan.meta.n = plan.strokes.len();
-        plan
+        lines_plan(&lines)
     }
 
     #[test]

@@ -98,8 +98,16 @@ pub fn paint_order(plan: &Plan, covers: &[Vec<usize>], times_s: &[(f64, f64)]) -
     // the colour each pixel ends up: strokes laid down in plan order, and by start time
     let mut by_time: Vec<usize> = (0..plan.strokes.len().min(times_s.len())).collect();
     by_time.sort_by(|&a, &b| times_s[a].0.total_cmp(&times_s[b].0).then(a.cmp(&b)));
+    let (w, h) = (plan.meta.canvas.width_px, plan.meta.canvas.height_px);
+    let footprints: Vec<Footprint> = plan.strokes[..by_time.len()]
+        .iter()
+        .map(|s| Footprint::of(&s.points, s.width_px, w, h))
+        .collect();
     let in_plan: Vec<usize> = (0..by_time.len()).collect();
-    let (a, b) = (painted(plan, &in_plan), painted(plan, &by_time));
+    let (a, b) = (
+        painted(plan, &footprints, &in_plan),
+        painted(plan, &footprints, &by_time),
+    );
     let painted_px = a.iter().filter(|c| c.is_some()).count();
     let changed = a.iter().zip(&b).filter(|(x, y)| x != y).count();
     out.pixels_changed = if painted_px == 0 {
@@ -111,18 +119,17 @@ pub fn paint_order(plan: &Plan, covers: &[Vec<usize>], times_s: &[(f64, f64)]) -
 }
 
 /// Each pixel's last colour with the strokes laid down in `order` (pixels they cover at
-/// least [`COVERAGE_MIN`] of).
-fn painted(plan: &Plan, order: &[usize]) -> Vec<Option<[u8; 3]>> {
+/// least [`COVERAGE_MIN`] of), over their `footprints` (indexed like `plan.strokes`).
+fn painted(plan: &Plan, footprints: &[Footprint], order: &[usize]) -> Vec<Option<[u8; 3]>> {
     let (w, h) = (plan.meta.canvas.width_px, plan.meta.canvas.height_px);
     let mut px = vec![None; w * h];
     for &j in order {
-        let s = &plan.strokes[j];
-        let fp = Footprint::of(&s.points, s.width_px, w, h);
+        let fp = &footprints[j];
         for (&q, &c) in fp.pixels.iter().zip(&fp.coverage) {
             if c >= COVERAGE_MIN
                 && let Some(p) = px.get_mut(q as usize)
             {
-                *p = Some(s.rgb);
+                *p = Some(plan.strokes[j].rgb);
             }
         }
     }
@@ -131,31 +138,16 @@ fn painted(plan: &Plan, order: &[usize]) -> Vec<Option<[u8; 3]>> {
 
 #[cfg(test)]
 mod tests {
-    use ld_core::Stroke;
-
     use super::*;
-    use crate::testing::plan;
+    use crate::testing::{lines_plan, plan};
 
     /// A plan of horizontal strokes 2 px wide: (x0, x1, y, colour) on a 64 px canvas.
     fn plan_of(strokes: &[(f32, f32, f32, usize)]) -> Plan {
-        let mut plan = plan().clone();
-        let palette = plan.meta.palette.clone();
-        plan.strokes = strokes
+        let lines: Vec<_> = strokes
             .iter()
-            .enumerate()
-            .map(|(i, &(x0, x1, y, color))| Stroke {
-                index: i,
-                points: vec![[x0, y], [x1, y]],
-                width_px: 2.0,
-                color,
-                rgb: palette[color],
-                segment: 1,
-                frame: 0,
-                depth_bin: 0,
-            })
+            .map(|&(x0, x1, y, color)| ([x0, y], [x1, y], color))
             .collect();
-        plan.meta.n = plan.strokes.len();
-        plan
+        lines_plan(&lines)
     }
 
     #[test]
@@ -205,7 +197,13 @@ mod tests {
             (15.0, 45.0, 10.0, 0),
         ]);
         let preds = predecessors(&p);
-        let paint = |order: &[usize]| painted(&p, order);
+        let (w, h) = (p.meta.canvas.width_px, p.meta.canvas.height_px);
+        let footprints: Vec<Footprint> = p
+            .strokes
+            .iter()
+            .map(|s| Footprint::of(&s.points, s.width_px, w, h))
+            .collect();
+        let paint = |order: &[usize]| painted(&p, &footprints, order);
         let order = [0, 2, 1, 4, 3, 5];
         for (k, &j) in order.iter().enumerate() {
             assert!(preds[j].iter().all(|i| order[..k].contains(i)), "{j}");

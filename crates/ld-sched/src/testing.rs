@@ -3,7 +3,7 @@
 
 use std::sync::OnceLock;
 
-use ld_core::{Plan, PlanParams};
+use ld_core::{Plan, PlanParams, Stroke};
 use ld_kin::Placement;
 
 /// A 16-stroke, 3-colour plan of ld-core's synthetic 64 × 64 scene.
@@ -40,6 +40,29 @@ pub(crate) fn grouped_plan() -> &'static Plan {
             Err(e) => panic!("synthetic plan: {e}"),
         }
     })
+}
+
+/// The fixture plan's canvas (64 px: the built-in cell's 160 mm square, 2.5 mm per px) and
+/// palette with these straight strokes 2 px wide instead: (from, to, colour) in px.
+pub(crate) fn lines_plan(lines: &[([f32; 2], [f32; 2], usize)]) -> Plan {
+    let mut plan = plan().clone();
+    let palette = plan.meta.palette.clone();
+    plan.strokes = lines
+        .iter()
+        .enumerate()
+        .map(|(i, &(from, to, color))| Stroke {
+            index: i,
+            points: vec![from, to],
+            width_px: 2.0,
+            color,
+            rgb: palette[color],
+            segment: 1,
+            frame: 0,
+            depth_bin: 0,
+        })
+        .collect();
+    plan.meta.n = plan.strokes.len();
+    plan
 }
 
 /// The built-in cell.
