@@ -25,6 +25,7 @@ from ldcore.cell import (
     check_controllers,
 )
 from ldcore.cell import __main__ as cell_main
+from ldcore.cell.controller import Sample
 from ldcore.cell.sim import SAMPLE_HZ, SimController, ur5e_fk
 from ldcore.sync import ARMS
 from support.cli import run_cli_ok
@@ -119,6 +120,29 @@ def test_the_recorder_gets_a_fault_and_the_stopped_arms_safety_status(
     assert faults == [f"FAULT: {out.fault}"]
     assert rec.states["right"][-1] == ("RUNNING", "PROTECTIVE_STOP", "PAUSED"), rec.states
     assert rec.states["left"] == [("RUNNING", "NORMAL", "PLAYING")]
+
+
+def test_the_recorder_waits_for_the_stopped_arms_first_sample_after_the_end(
+    programs: RunPrograms, tmp_path: Path
+) -> None:
+    # the stream gives nothing new for a while after the stop (a controller streams at its own
+    # rate): the recorder still gets the stopped state, from the first sample after the end
+    sims = sim_pair(6, programs, right=Faults(protective_stop_at=3))
+    check_controllers(programs, sims)
+    right, held = sims["right"], [0]
+    stream = right.samples
+
+    def late() -> list[Sample]:
+        if right._stopped and held[0] < 40:
+            held[0] += 1
+            return []
+        return stream()
+
+    right.samples = late  # type: ignore[method-assign]
+    rec = MemoryRecorder()
+    out = Executor(programs, sims, tmp_path, recorder=rec).run()
+    assert out.fault is not None and held[0] == 40
+    assert rec.states["right"][-1] == ("RUNNING", "PROTECTIVE_STOP", "PAUSED"), rec.states
 
 
 def test_a_run_without_cell_log_in_the_native_module_goes_on_without_the_file(

@@ -127,7 +127,8 @@ class Controller(Protocol):
 
     def grip(self, close: bool, wait_s: float) -> None: ...
     def samples(self) -> list[Sample]:
-        """The arm's states since the last call (at least one), at 100 Hz or more."""
+        """The arm's states since the last call (none when no new one has come yet), at
+        100 Hz or more."""
         ...
 
     def now_s(self) -> float:

@@ -52,6 +52,10 @@ STATE_FILE = "cell_state.json"
 FK_TOLERANCE_MM = 1.0
 POLL_S = 0.002
 """How often (real s) an arm's thread polls its motion (a fault wakes it at once)."""
+FINAL_SAMPLE_WAIT_S = 0.5
+"""How long (real s) the flight recorder waits, once the run has ended, for each arm's first
+sample after the end (the controllers stream at 100 Hz or more: ``ur.RECEIVE_HZ``, the
+simulated one's ``sim.SAMPLE_HZ``)."""
 
 Group = tuple[float, float, float, float]
 """A stretch of motions between two sync steps: planned start and end, real start and end."""
@@ -292,17 +296,29 @@ class Executor:
                     last[0] = state
 
     def _sampler(self, stop: threading.Event) -> None:
-        """Records both arms' states until ``stop`` (and once more after it)."""
+        """Records both arms' states until ``stop``, and then each arm's first sample after
+        it (its state as the run ended: a stopped arm's safety status), waiting for that at
+        most ``FINAL_SAMPLE_WAIT_S``."""
         last: dict[Arm, list[tuple[str, str, str]]] = {s: [("", "", "")] for s in ARMS}
-        while True:
-            ending = stop.wait(0.004)
+        while not stop.wait(0.004):
             for side in ARMS:
-                try:
-                    self._record(side, self.controllers[side].samples(), last[side])
-                except ControllerError:
-                    pass  # a controller gone: its arm's thread reports it
-            if ending:
-                return
+                self._record_new(side, last[side])
+        waiting = list(ARMS)
+        deadline = time.monotonic() + FINAL_SAMPLE_WAIT_S
+        while waiting and time.monotonic() < deadline:
+            waiting = [side for side in waiting if not self._record_new(side, last[side])]
+            if waiting:
+                time.sleep(0.002)
+
+    def _record_new(self, side: Arm, last: list[tuple[str, str, str]]) -> bool:
+        """Records ``side``'s samples since the last call: ``True`` if there were any, or its
+        controller is gone (its arm's thread reports that)."""
+        try:
+            samples = self.controllers[side].samples()
+        except ControllerError:
+            return True
+        self._record(side, samples, last)
+        return bool(samples)
 
     # -- faults and the state
     def halt(self, reason: str) -> None:
